@@ -3,7 +3,7 @@
 
 use anyhow::{bail, Context};
 use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter, Update};
-use gyrowarp_core::imu::{Calibration, CalibrationConfig, ImuAxes, ImuSample};
+use gyrowarp_core::imu::{Calibration, CalibrationConfig, ImuAxes, ImuSample, LowpassInverse};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use indicatif::ProgressBar;
@@ -23,6 +23,7 @@ pub fn core_calibration(cam: &CameraModel) -> anyhow::Result<(Calibration, TimeM
         g_sensitivity: cam.g_sensitivity.unwrap_or([0.0; 3]),
         imu_axes,
         imu_rotation: cam.imu_rotation.unwrap_or([0.0; 3]),
+        gyro_lowpass: cam.gyro_lowpass.unwrap_or(0.0),
     };
     let cal = Calibration::new(&cfg).context("the calibration cannot be applied")?;
     let map = TimeMap::from_f64(
@@ -35,6 +36,12 @@ pub fn core_calibration(cam: &CameraModel) -> anyhow::Result<(Calibration, TimeM
 /// An IMU record as the core's sample (rounded and saturated into its Q formats).
 pub fn core_sample(rec: &ImuRecord) -> ImuSample {
     ImuSample::from_f64(rec.t, rec.gyro, rec.accel, None)
+}
+
+/// A record through the core's calibration and then its inverse of the gyro's low-pass
+/// (`lp`, from [`Calibration::lowpass`], fed the records in time order).
+pub fn calibrated(cal: &Calibration, lp: &mut LowpassInverse, rec: &ImuRecord) -> ImuSample {
+    lp.apply(&cal.apply(&core_sample(rec)))
 }
 
 /// The orientations the core computed, one per accepted sample.
@@ -57,12 +64,13 @@ pub fn run_core(
     progress: &ProgressBar,
 ) -> CoreRun {
     let mut f = AnyFilter::new(kind, rest_bias);
+    let mut lp = cal.lowpass();
     let mut run = CoreRun {
         orientations: Vec::with_capacity(imu.len()),
         ..CoreRun::default()
     };
     for (i, rec) in imu.iter().enumerate() {
-        match f.update(&cal.apply(&core_sample(rec))) {
+        match f.update(&calibrated(cal, &mut lp, rec)) {
             Ok(u) => {
                 if u == Update::Gap {
                     run.gaps += 1;
@@ -96,12 +104,13 @@ pub fn frame_orientations(
     progress: &ProgressBar,
 ) -> anyhow::Result<Vec<(FrameRecord, [f64; 4])>> {
     let mut f = AnyFilter::new(kind, rest_bias);
+    let mut lp = cal.lowpass();
     let mut tl: Timeline<REPLAY_TIMELINE> = Timeline::new(map);
     let mut out = Vec::with_capacity(frames.len());
     let mut next = 0usize;
     let first_imu = imu.first().map(|r| r.t).unwrap_or(0.0);
     for (i, rec) in imu.iter().enumerate() {
-        if f.update(&cal.apply(&core_sample(rec))).is_err() {
+        if f.update(&calibrated(cal, &mut lp, rec)).is_err() {
             continue;
         }
         // A gap makes the held orientation a guess; the timeline keeps it, as the

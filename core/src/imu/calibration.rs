@@ -12,10 +12,16 @@
 //! with M = I + diag(gyro_scale) + sym(gyro_cross_axis), P the signed permutation of
 //! `imu_axes` and R_rot = exp(imu_rotation). C and A are computed once, in f64, when the
 //! calibration is built; the per-sample work is two matrix–vector products in Q30.
+//!
+//! The optional first-order low-pass of the gyro (`gyro_lowpass` = τ) needs the previous
+//! sample, so it is not part of this stateless map: [`Calibration::lowpass`] gives the
+//! stateful inverse ([`LowpassInverse`]) to apply after [`Calibration::apply`], in time
+//! order. τ is checked here with the rest of the configuration.
 
 use crate::math::q::{round_shift, sat32};
 use crate::math::{Accel, Mat3, Quat, Rate, Vec3, Q30};
 
+use super::lowpass::{LowpassError, LowpassInverse};
 use super::ImuSample;
 
 /// Errors of a calibration that cannot be applied.
@@ -32,11 +38,14 @@ pub enum CalibrationError {
     RotationTooLarge,
     /// A calibrated matrix entry does not fit Q30's [−2, 2).
     OutOfRange,
+    /// gyro_lowpass is not a time constant in [0, 0.1] s.
+    Lowpass(LowpassError),
 }
 
 impl core::fmt::Display for CalibrationError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(match self {
+            Self::Lowpass(e) => return write!(f, "{e}"),
             Self::BadAxes => "imu_axes must be three letters naming x, y and z once each (lower case negates)",
             Self::SingularGyroMatrix => "the gyro matrix M = I + diag(gyro_scale) + cross-axis terms is singular (|det M| < 0.5)",
             Self::NotFinite => "a calibration value is NaN or infinite",
@@ -125,6 +134,8 @@ pub struct CalibrationConfig {
     pub imu_axes: ImuAxes,
     /// Extra rotation after P, axis-angle, rad.
     pub imu_rotation: [f64; 3],
+    /// Time constant τ of the gyro's first-order low-pass, s (0: none).
+    pub gyro_lowpass: f64,
 }
 
 impl Default for CalibrationConfig {
@@ -136,6 +147,7 @@ impl Default for CalibrationConfig {
             g_sensitivity: [0.0; 3],
             imu_axes: ImuAxes::IDENTITY,
             imu_rotation: [0.0; 3],
+            gyro_lowpass: 0.0,
         }
     }
 }
@@ -154,6 +166,8 @@ pub struct Calibration {
     g_sensitivity: Vec3<Q30>,
     /// Whether G is non-zero (skips three products per sample when it is).
     has_g: bool,
+    /// The low-pass inverse in its initial state (τ in ns, see [`super::lowpass`]).
+    lowpass: LowpassInverse,
 }
 
 impl Default for Calibration {
@@ -170,6 +184,7 @@ impl Calibration {
         bias: Vec3::<Rate>::ZERO,
         g_sensitivity: Vec3::<Q30>::ZERO,
         has_g: false,
+        lowpass: LowpassInverse::OFF,
     };
 
     /// Builds the fixed-point calibration.
@@ -205,13 +220,21 @@ impl Calibration {
             return Err(CalibrationError::OutOfRange);
         }
         let has_g = cfg.g_sensitivity.iter().any(|&v| v != 0.0);
+        let lowpass = LowpassInverse::new(cfg.gyro_lowpass).map_err(CalibrationError::Lowpass)?;
         Ok(Self {
             gyro_matrix: Mat3::from_f64(c),
             accel_matrix: Mat3::from_f64(rp),
             bias: Vec3::<Rate>::from_f64(cfg.gyro_bias),
             g_sensitivity: Vec3::<Q30>::from_f64(cfg.g_sensitivity),
             has_g,
+            lowpass,
         })
+    }
+
+    /// A fresh inverse of the gyro's low-pass (τ = `gyro_lowpass`), to apply to the
+    /// calibrated samples in time order; [`LowpassInverse::OFF`] when τ = 0.
+    pub fn lowpass(&self) -> LowpassInverse {
+        self.lowpass
     }
 
     /// The gyro matrix C (Q30).
@@ -381,5 +404,18 @@ mod tests {
             }),
             CalibrationError::RotationTooLarge
         );
+        assert_eq!(
+            bad(CalibrationConfig {
+                gyro_lowpass: 0.5,
+                ..Default::default()
+            }),
+            CalibrationError::Lowpass(LowpassError::OutOfRange)
+        );
+        let cal = Calibration::new(&CalibrationConfig {
+            gyro_lowpass: 0.004,
+            ..Default::default()
+        })
+        .unwrap();
+        assert_eq!(cal.lowpass().tau().nanos(), 4_000_000);
     }
 }

@@ -119,7 +119,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         rec_dir.display()
     );
 
-    println!("2. replay through the fixed-point core (mahony)");
+    println!("2. replay through the fixed-point core (vqf, the default filter)");
     let (cal, map) = core_calibration(&ds.camera)?;
     let pb = progress(ds.imu.len() as u64, "replay");
     let rows = frame_orientations(
@@ -127,7 +127,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         &ds.frames,
         &cal,
         map,
-        Fusion::Mahony.core(),
+        Fusion::Vqf.core(),
         true,
         &pb,
     )?;

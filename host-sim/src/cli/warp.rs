@@ -56,7 +56,7 @@ pub struct WarpArgs {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Orientation filter.
-    #[arg(long, value_enum, default_value_t = Fusion::Mahony)]
+    #[arg(long, value_enum, default_value_t = Fusion::Vqf)]
     pub fusion: Fusion,
     /// Virtual camera and crop.
     #[command(flatten)]

@@ -15,7 +15,7 @@ use gyrowarp_core::timeline::Timeline;
 use nalgebra::UnitQuaternion;
 
 use super::{core_camera, WarpSettings, WARP_TIMELINE};
-use crate::core_run::{core_calibration, core_sample, run_core};
+use crate::core_run::{calibrated, core_calibration, run_core};
 use crate::dataset::{Dataset, FrameRecord};
 use crate::reference::smoother::{gaussian, lowpass, RefCrop, RefCropParams};
 use crate::reference::warp::{Readout, RefCamera};
@@ -286,8 +286,9 @@ pub fn stream_core(
             }
         }
     };
+    let mut lp = cal.lowpass();
     for rec in &ds.imu {
-        if f.update(&cal.apply(&core_sample(rec))).is_err() {
+        if f.update(&calibrated(&cal, &mut lp, rec)).is_err() {
             continue;
         }
         let t_rec = Instant::from_secs_f64(rec.t);

@@ -16,8 +16,9 @@
 //!    discrete search ([`imu_axes`]); `translation` detected ([`translation`]);
 //! 4. [`fit`] — `lab fit --add`: Levenberg–Marquardt, uncertainties, held-out validation;
 //! 5. [`auto`] — `lab auto`: the loop, and its staircase;
-//! 6. [`warp_tables`] — the same residuals through per-frame source-coordinate tables (the
-//!    interface for the core's warp tables; the core side is pending).
+//! 6. [`warp_tables`] — the same residuals through per-frame source-coordinate tables,
+//!    and [`core_tables`] — those tables from the fixed-point core (`lab residuals
+//!    --through-core`: the motion `gyrowarp warp --model` predicts, against the tracks).
 //!
 //! Model: [`params`] maps the catalog effects onto 25 scalar parameters of a
 //! [`CameraModel`](crate::dataset::CameraModel); [`gyro_timeline`] integrates the gyro
@@ -40,6 +41,7 @@
 //! the video's frame times, and `lab fit --add time_offset` finds the offset.
 pub mod auto;
 pub mod breakdown;
+pub mod core_tables;
 pub mod data;
 pub mod diagnose;
 pub mod fit;

@@ -1,6 +1,6 @@
-//! Step 6 (interface only, pending the core's warp tables): the same residuals computed
-//! through per-frame source-coordinate tables, so that the motion the core's warp tables
-//! predict for the tracks can be compared with the measurements.
+//! Step 6: the same residuals computed through per-frame source-coordinate tables, so
+//! that the motion the core's warp tables predict for the tracks can be compared with
+//! the measurements ([`super::core_tables`] is the adapter over the core's mesh tables).
 //!
 //! A warp table of frame f maps each output pixel u to the (distorted) source pixel
 //! s_f(u) that the output shows (DESIGN.md: the output view is an ideal pinhole camera
@@ -15,10 +15,13 @@
 //! ```
 //!
 //! which equals the lab's residual ([`super::residuals`]) when the tables are exact.
-//! [`ModelTables`] is that exact table from the lab's own f64 model, so the
-//! interface is tested here; what remains for step 6 is an implementation of
-//! [`SourceTables`] over the fixed-point core's mesh tables (`gyrowarp warp DIR --model
-//! MODEL` with the virtual camera locked), whose residuals must then match these.
+//! When the virtual camera moves (a smoother), output pixel u of frame a shows the world
+//! direction R_v,a K⁻¹ u, which frame b's output shows at u' ~ K R_v,bᵀ R_v,a K⁻¹ u
+//! ([`SourceTables::transfer`]): the virtual orientations are the tables' own input, so
+//! this step is exact and the prediction is still the tables'.
+//! [`ModelTables`] is the exact table from the lab's own f64 model, so the interface is
+//! tested here; [`super::core_tables::CoreTables`] implements it over the fixed-point
+//! core's mesh tables (`gyrowarp lab residuals --through-core`).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -32,6 +35,13 @@ pub trait SourceTables {
     /// The (distorted) source pixel that output pixel `out` of frame `frame` shows, or
     /// None outside the table (or for a frame it does not hold).
     fn source(&self, frame: u64, out: [f64; 2]) -> Option<[f64; 2]>;
+
+    /// The output pixel of frame `to` that shows what output pixel `out` of frame `from`
+    /// shows (the virtual camera's own motion); the identity for a locked virtual camera.
+    fn transfer(&self, from: u64, to: u64, out: [f64; 2]) -> Option<[f64; 2]> {
+        let _ = (from, to);
+        Some(out)
+    }
 }
 
 /// The output pixel of frame `frame` whose source is `src` (Newton with a
@@ -67,9 +77,11 @@ pub fn invert<T: SourceTables + ?Sized>(
     ((s[0] - src[0]).hypot(s[1] - src[1]) < 1e-6).then_some(u)
 }
 
-/// The residual of pair `p` through the tables (x_b − s_b(s_a⁻¹(x_a))), or None.
+/// The residual of pair `p` through the tables (x_b − s_b(T_ba s_a⁻¹(x_a)), T_ba the
+/// [`SourceTables::transfer`]), or None.
 pub fn table_residual<T: SourceTables + ?Sized>(tables: &T, p: &Pair) -> Option<[f64; 2]> {
     let u = invert(tables, p.frame_a, p.a, p.a)?;
+    let u = tables.transfer(p.frame_a, p.frame_b, u)?;
     let b = tables.source(p.frame_b, u)?;
     Some([p.b[0] - b[0], p.b[1] - b[1]])
 }

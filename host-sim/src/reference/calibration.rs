@@ -10,8 +10,11 @@
 //! a_c   = R_rot · P · a_m
 //! ```
 //!
-//! The first-order gyro low-pass of the error model (`gyro_lowpass`) is not part of the
-//! contract's inversion and is therefore not compensated here.
+//! The first-order gyro low-pass of the error model (`gyro_lowpass` = τ) is undone by the
+//! filter runs ([`super::run_filter`]) with the first-order inverse u = y + τ ẏ, ẏ by the
+//! backward difference of consecutive calibrated samples (the same discretisation as the
+//! core's, so that `compare` measures arithmetic, not two approximations); the stateless
+//! [`Calibration::apply`] only carries τ ([`Calibration::gyro_lowpass`]).
 
 use std::fmt;
 use std::str::FromStr;
@@ -214,6 +217,8 @@ pub struct Calibration {
     imu_to_camera: Matrix3<f64>,
     /// C = R_rot · P · M⁻¹ (applied to the bias- and g-corrected gyro).
     combined: Matrix3<f64>,
+    /// τ of the gyro's first-order low-pass, s (0: none).
+    gyro_lowpass: f64,
 }
 
 impl Default for Calibration {
@@ -228,6 +233,7 @@ impl Default for Calibration {
             rotation: Rotation3::identity(),
             imu_to_camera: Matrix3::identity(),
             combined: Matrix3::identity(),
+            gyro_lowpass: 0.0,
         }
     }
 }
@@ -282,14 +288,22 @@ impl Calibration {
         let scale = finite3(model.gyro_scale.unwrap_or([0.0; 3]), "gyro_scale")?;
         let cross = finite3(model.gyro_cross_axis.unwrap_or([0.0; 3]), "gyro_cross_axis")?;
         let rotation_vec = finite3(model.imu_rotation.unwrap_or([0.0; 3]), "imu_rotation")?;
-        Self::from_parts(
+        let tau = finite(model.gyro_lowpass.unwrap_or(0.0), "gyro_lowpass")?;
+        let mut cal = Self::from_parts(
             time,
             bias,
             g_sensitivity,
             gyro_matrix(scale.into(), cross.into()),
             axes,
             rotation_vec,
-        )
+        )?;
+        cal.gyro_lowpass = tau;
+        Ok(cal)
+    }
+
+    /// τ of the gyro's first-order low-pass that the filter runs undo, s.
+    pub fn gyro_lowpass(&self) -> f64 {
+        self.gyro_lowpass
     }
 
     /// A calibration from its parts: time map, gyro bias b (rad/s, IMU axes),
@@ -322,6 +336,7 @@ impl Calibration {
             rotation,
             imu_to_camera,
             combined,
+            gyro_lowpass: 0.0,
         })
     }
 

@@ -46,6 +46,9 @@ pub fn run(
     run_filter(imu, cal, &mut filter)
 }
 
+/// Intervals longer than this (s) are gaps for the low-pass inverse.
+const LOWPASS_MAX_INTERVAL: f64 = 0.1;
+
 /// [`run`] with a filter of the caller's choosing (any parameters, any state).
 pub fn run_filter<F: ReferenceFilter + ?Sized>(
     imu: &[ImuRecord],
@@ -53,9 +56,18 @@ pub fn run_filter<F: ReferenceFilter + ?Sized>(
     filter: &mut F,
 ) -> Vec<(f64, UnitQuaternion<f64>)> {
     let mut out = Vec::with_capacity(imu.len());
+    let tau = cal.gyro_lowpass();
+    let mut prev: Option<(f64, Vector3<f64>)> = None;
     for rec in imu {
-        let (gyro_c, accel_c) =
-            cal.apply_vec(Vector3::from(rec.gyro), rec.accel.map(Vector3::from));
+        let (y, accel_c) = cal.apply_vec(Vector3::from(rec.gyro), rec.accel.map(Vector3::from));
+        // u = y + τ ẏ, ẏ = (y_k − y_{k−1}) / dt; a gap (dt > 0.1 s) or a sample out of
+        // order restarts the difference (docs of `calibration`).
+        let gyro_c = match prev.replace((rec.t, y)) {
+            Some((t0, y0)) if tau > 0.0 && rec.t > t0 && rec.t - t0 <= LOWPASS_MAX_INTERVAL => {
+                y + (y - y0) * (tau / (rec.t - t0))
+            }
+            _ => y,
+        };
         match filter.update(rec.t, gyro_c, accel_c, None) {
             UpdateOutcome::Rejected => {}
             UpdateOutcome::Initialised | UpdateOutcome::Integrated | UpdateOutcome::Gap => {
