@@ -284,6 +284,70 @@ fn residuals_json_and_plots() {
     assert!(v["model"]["fx"].is_number());
 }
 
+/// Step 6 from the command line: `lab fit` writes a model, `warp --model` takes it, and
+/// `lab residuals --through-core` shows the core's tables predicting the tracks as well
+/// as the lab's f64 model does — and camera.toml's tables far worse.
+#[test]
+fn a_fitted_model_closes_the_loop_through_the_core() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = write(
+        &tmp.path().join("ds"),
+        &small(&["time_offset=0.01", "distortion=-0.1,0"], true, 80),
+    );
+    let core = |model: Option<&str>| {
+        let mut args = vec!["lab", "residuals", d.as_str(), "--through-core", "--json"];
+        if let Some(m) = model {
+            args.extend(["--model", m]);
+        }
+        let (code, out, err) = gyrowarp(&args);
+        assert_eq!(code, 0, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let c = &v["through_core"];
+        assert_eq!(c["fusion"], "gyro");
+        assert!((c["lab_rms_px"].as_f64().unwrap() - v["rms_px"].as_f64().unwrap()).abs() < 1e-9);
+        (
+            c["rms_px"].as_f64().unwrap(),
+            c["lab_rms_px"].as_f64().unwrap(),
+        )
+    };
+    let (before, _) = core(None);
+    let m = tmp.path().join("m.toml");
+    let ms = m.to_str().unwrap();
+    let (code, _, err) = gyrowarp(&[
+        "lab",
+        "fit",
+        &d,
+        "--add",
+        "time_offset,distortion",
+        "--out",
+        ms,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let w = tmp.path().join("w");
+    let (code, _, err) = gyrowarp(&[
+        "warp",
+        &d,
+        "--model",
+        ms,
+        "--format",
+        "bin",
+        "--out",
+        w.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(w.join("warp.gwmt").exists());
+    let (after, lab) = core(Some(ms));
+    assert!(
+        (after / lab - 1.0).abs() < 0.05,
+        "core {after} px, lab {lab} px"
+    );
+    assert!(before > 3.0 * after, "before {before} px, after {after} px");
+    // the filter options need --through-core
+    let (code, _, err) = gyrowarp(&["lab", "residuals", &d, "--fusion", "vqf"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--through-core"), "{err}");
+}
+
 #[test]
 fn demo_shows_the_error_fall_and_writes_the_report() {
     let tmp = tempfile::tempdir().unwrap();
@@ -313,6 +377,26 @@ fn demo_shows_the_error_fall_and_writes_the_report() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("staircase.png") && html.contains("Diagnosis"));
+    // step 6: camera.toml's and the fitted model's residuals through the core's tables
+    let rms = |line: &str, key: &str| -> f64 {
+        let at = line.find(key).unwrap() + key.len();
+        line[at..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let lines: Vec<&str> = text
+        .lines()
+        .filter(|l| l.contains("through the core's warp tables (gyro"))
+        .collect();
+    assert_eq!(lines.len(), 2, "{text}");
+    let (before, after) = (rms(lines[0], "): rms "), rms(lines[1], "): rms "));
+    let lab = rms(lines[1], "the lab's f64 rms ");
+    assert!((after / lab - 1.0).abs() < 0.05, "{}", lines[1]);
+    assert!(before > 3.0 * after, "{text}");
+    assert!(html.contains("The fitted model in the core"));
     // a second run replaces its own folder, never another one
     let (code, _, err) = gyrowarp(&[
         "demo",

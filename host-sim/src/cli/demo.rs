@@ -3,7 +3,9 @@
 //! offset, and a rolling-shutter readout of 18 ms that camera.toml calls global
 //! shutter), replay it through the fixed-point core, check the core against the
 //! independent f64 reference, then run the model lab (residuals, diagnose, fit, auto),
-//! show the error fall, and write an HTML report with the plots. Everything goes to one
+//! show the error fall — in the lab's f64 prediction and through the core's warp tables
+//! built from the fitted model (step 6 of the lab) — and write an HTML report with the
+//! plots. Everything goes to one
 //! folder (default ./gyrowarp-demo; report.html is the page to open).
 
 use std::path::{Path, PathBuf};
@@ -13,9 +15,10 @@ use clap::Args;
 
 use super::common::{progress, write_output, Fusion};
 use super::compare::compare_orientations;
-use super::lab::{diagnosis_text, residual_breakdown, staircase_plot};
+use super::lab::{diagnosis_text, residual_breakdown, staircase_plot, through_core_text};
 use crate::core_run::{core_calibration, frame_orientations};
 use crate::lab::auto::auto;
+use crate::lab::core_tables::{through_core, CoreOptions};
 use crate::lab::diagnose::{diagnose, DiagnoseOptions};
 use crate::lab::fit::{fit, FitOptions};
 use crate::lab::truth::true_model;
@@ -239,6 +242,33 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         model_path.display()
     );
 
+    println!("8. the fitted model in the core: the same residuals through the core's warp tables");
+    let strapdown = CoreOptions::default();
+    let default_filter = CoreOptions {
+        fusion: Fusion::Vqf,
+        rest_bias: true,
+        ..CoreOptions::default()
+    };
+    let mut fitted_ds = ds.clone();
+    fitted_ds.camera = r.model.clone();
+    let mut core_rows = Vec::new();
+    for (what, d, o) in [
+        ("camera.toml", &ds, strapdown),
+        ("fitted model", &fitted_ds, strapdown),
+        ("fitted model", &fitted_ds, default_filter),
+    ] {
+        let c = through_core(d, &data, &o)?;
+        print!("   {what}: {}", through_core_text(&c, &o));
+        core_rows.push(vec![
+            what.to_string(),
+            o.fusion.name().to_string(),
+            format!("{:.3}", c.rms_px),
+            format!("{:.3}", c.lab_rms_px),
+            format!("{:.4}", c.difference_rms_px),
+            format!("{} / {}", c.inliers, c.pairs),
+        ]);
+    }
+
     // fitted against truth
     let truth_m = true_model(&truth);
     let mut rows_t = Vec::new();
@@ -368,8 +398,28 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
     for f in plots::PLOT_FILES {
         h.image(&format!("lab/after/{f}"), f);
     }
+    h.heading(2, "6. The fitted model in the core");
+    h.para(
+        "The same residual pairs predicted through the fixed-point core's warp tables (the mesh \
+         `gyrowarp warp --model model.toml` writes, interpolated as a hardware warper does), \
+         against the lab's f64 prediction of the same model. With the strapdown filter (`gyro`, \
+         the lab's own physics) every difference is the core's calibration, clock, lens and \
+         tables; with the default filter (`vqf`) it also holds what its accelerometer \
+         correction does to the motion between frames.",
+    );
+    h.table(
+        &[
+            "model",
+            "core filter",
+            "rms through the core, px",
+            "lab f64 rms, px",
+            "|core − lab| rms, px",
+            "inliers / pairs",
+        ],
+        &core_rows,
+    );
     let page = a.out.join("report.html");
     write_output(&page, &h.finish("gyrowarp demo"), false)?;
-    println!("8. report → {}", page.display());
+    println!("9. report → {}", page.display());
     Ok(())
 }

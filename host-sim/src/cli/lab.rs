@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! gyrowarp lab residuals DIR [--model FILE] [--json] [--plots OUTDIR] [--force]
+//!                        [--through-core [--fusion F] [--rest-bias] [--cell PX]]
 //! gyrowarp lab diagnose  DIR [--model FILE] [--json]
 //! gyrowarp lab fit       DIR [--model FILE] --add EFFECT[,EFFECT…] [--out MODEL] [--json] [--force]
 //! gyrowarp lab auto      DIR [--model FILE] [--out MODEL] [--plots OUTDIR] [--json] [--force]
@@ -18,10 +19,11 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, Subcommand};
 
-use super::common::{load_dataset, load_model};
+use super::common::{load_dataset, load_model, Fusion};
 use crate::dataset::{self, CameraModel};
 use crate::lab::auto::{auto, AutoReport};
 use crate::lab::breakdown::{self, Bin, Breakdown};
+use crate::lab::core_tables::{through_core, CoreOptions, CoreResiduals};
 use crate::lab::diagnose::{diagnose, DiagnoseOptions, Diagnosis};
 use crate::lab::fit::{fit, FitOptions, FitReport};
 use crate::lab::{LabData, LabEffect};
@@ -72,6 +74,21 @@ pub struct ResidualsArgs {
     /// Replace existing plot files.
     #[arg(long)]
     force: bool,
+    /// Also compute the residuals through the fixed-point core's warp tables (the
+    /// tables `gyrowarp warp DIR --model MODEL` writes) and compare them with the lab's.
+    #[arg(long)]
+    through_core: bool,
+    /// The core's filter for --through-core. The default, `gyro` (strapdown), is the
+    /// lab's own physics, so the difference is the core's calibration, clock, lens and
+    /// tables; `vqf` or `mahony` add their accelerometer correction.
+    #[arg(long, value_enum, default_value_t = Fusion::Gyro, requires = "through_core")]
+    fusion: Fusion,
+    /// With --through-core: the core's rest detection and online gyro bias.
+    #[arg(long, requires = "through_core")]
+    rest_bias: bool,
+    /// With --through-core: the mesh's vertex pitch, px.
+    #[arg(long, default_value_t = 16, requires = "through_core")]
+    cell: u16,
 }
 
 /// Arguments of `lab diagnose`.
@@ -342,17 +359,62 @@ fn check_plot_files(dir: &Path, files: &[&str], force: bool) -> anyhow::Result<(
     Ok(())
 }
 
+/// The residuals through the core's tables as one line of text.
+pub fn through_core_text(c: &CoreResiduals, o: &CoreOptions) -> String {
+    format!(
+        "through the core's warp tables ({}{}, {}-px cells): rms {:.4} px over {} inlier pairs of {} predicted (of {}); the lab's f64 rms {:.4} px; |core − lab| per pair rms {:.4} px, max {:.4} px\n",
+        o.fusion.name(),
+        if o.rest_bias { " with rest bias" } else { "" },
+        o.cell,
+        c.rms_px,
+        c.inliers,
+        c.predicted,
+        c.pairs,
+        c.lab_rms_px,
+        c.difference_rms_px,
+        c.difference_max_px
+    )
+}
+
 fn residuals(a: &ResidualsArgs) -> anyhow::Result<()> {
-    let (data, model) = prepare(&a.input)?;
-    let (b, pts) = residual_breakdown(&data, &model)?;
+    let ds = load_dataset(&a.input.dir, a.input.model.as_deref())?;
+    let data = LabData::new(&ds).with_context(|| format!("{}", a.input.dir.display()))?;
+    let model = &ds.camera;
+    let (b, pts) = residual_breakdown(&data, model)?;
+    if a.cell == 0 {
+        bail!("--cell must be at least 1 px");
+    }
+    let o = CoreOptions {
+        fusion: a.fusion,
+        rest_bias: a.rest_bias,
+        cell: a.cell,
+        ..CoreOptions::default()
+    };
+    let core = if a.through_core {
+        Some(through_core(&ds, &data, &o).context("the residuals through the core's tables")?)
+    } else {
+        None
+    };
     if let Some(dir) = &a.plots {
         check_plot_files(dir, &plots::PLOT_FILES, a.force)?;
         plots::residual_plots(dir, &pts, &b, model.width, model.height)?;
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&b)?);
+        let mut v = serde_json::to_value(&b)?;
+        if let (Some(c), Some(obj)) = (core, v.as_object_mut()) {
+            let mut cv = serde_json::to_value(c)?;
+            if let Some(m) = cv.as_object_mut() {
+                m.insert("fusion".into(), o.fusion.name().into());
+                m.insert("cell".into(), o.cell.into());
+            }
+            obj.insert("through_core".into(), cv);
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", breakdown_text(&b));
+        if let Some(c) = &core {
+            print!("{}", through_core_text(c, &o));
+        }
         if let Some(dir) = &a.plots {
             println!("plots → {}", dir.display());
         }
