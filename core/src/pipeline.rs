@@ -38,7 +38,7 @@ use heapless::spsc::Consumer;
 
 use crate::camera::Camera;
 use crate::fusion::{AnyFilter, FilterKind, OrientationFilter};
-use crate::imu::{AccelRange, Calibration, GyroRange, RawSample};
+use crate::imu::{AccelRange, Calibration, GyroRange, LowpassInverse, RawSample};
 use crate::math::Quat;
 use crate::time::{Duration, Instant};
 use crate::timeline::{TimeMap, Timeline, TimelineError};
@@ -203,6 +203,8 @@ pub struct Stabilizer<const T: usize, const S: usize> {
     cfg: StabilizerConfig,
     camera: Camera,
     filter: AnyFilter,
+    /// The inverse of the gyro's low-pass (`gyro_lowpass`), applied after the calibration.
+    lowpass: LowpassInverse,
     timeline: Timeline<T>,
     clock: Clock,
     last_sample: Option<Instant>,
@@ -235,6 +237,7 @@ impl<const T: usize, const S: usize> Stabilizer<T, S> {
             cfg,
             camera,
             filter: AnyFilter::new(cfg.filter, cfg.rest_bias),
+            lowpass: cfg.calibration.lowpass(),
             timeline: Timeline::new(cfg.time_map),
             clock: Clock::default(),
             last_sample: None,
@@ -295,7 +298,9 @@ impl<const T: usize, const S: usize> Stabilizer<T, S> {
             gyro_range: self.cfg.gyro_range,
             accel_range: self.cfg.accel_range,
         };
-        let s = self.cfg.calibration.apply(&raw.scaled());
+        let s = self
+            .lowpass
+            .apply(&self.cfg.calibration.apply(&raw.scaled()));
         if self.filter.update(&s).is_err() {
             self.faults.rejected_samples = self.faults.rejected_samples.saturating_add(1);
             warn!("IMU sample rejected (time not increasing)");
