@@ -34,8 +34,10 @@ use super::data::LabData;
 use super::robust::Robust;
 use super::warp_tables::{table_residual, SourceTables};
 use crate::cli::common::Fusion;
+use crate::core_run::core_calibration;
 use crate::dataset::Dataset;
-use crate::export::{run_core_warp, Smoother, WarpSettings};
+use crate::export::{core_camera, run_core_warp, Smoother, WarpSettings};
+use gyrowarp_core::time::Instant;
 
 /// How the core's tables are built.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,8 +90,23 @@ pub struct CoreTables {
 
 impl CoreTables {
     /// Builds the core's tables of `ds` (its camera.toml or model) for the frames of
-    /// `data`'s pairs.
+    /// `data`'s pairs. Frames whose rows (with the core's row-time margin) the IMU log
+    /// does not cover are left out, as the lab leaves their pairs out: the core could
+    /// not warp them (`gyrowarp warp` refuses such a recording, naming the frame).
     pub fn build(ds: &Dataset, data: &LabData, o: &CoreOptions) -> anyhow::Result<Self> {
+        let (_, map) = core_calibration(&ds.camera)?;
+        let cam = core_camera(&ds.camera, ReadoutDirection::TopToBottom, &ds.frames)?;
+        let (first, last) = match (ds.imu.first(), ds.imu.last()) {
+            (Some(a), Some(b)) => (Instant::from_secs_f64(a.t), Instant::from_secs_f64(b.t)),
+            _ => anyhow::bail!("the IMU log is empty"),
+        };
+        let covered = |t: f64| {
+            let (a, b) = cam.lookup_span(Instant::from_secs_f64(t));
+            map.imu_time(a) >= first && map.imu_time(b) <= last
+        };
+        let mut inside = ds.clone();
+        inside.frames.retain(|f| covered(f.t));
+        let ds = &inside;
         let wanted: HashSet<u64> = data
             .pairs()
             .iter()
