@@ -34,6 +34,10 @@
 //! The virtual camera is locked (the orientation at the first frame's mid-readout): the
 //! smoother (another branch) replaces [`Stabilizer::virtual_orientation`].
 
+pub mod wire_out;
+
+pub use wire_out::{stream_gwmt, StreamError};
+
 use heapless::spsc::Consumer;
 
 use crate::camera::Camera;
@@ -249,6 +253,11 @@ impl<const T: usize, const S: usize> Stabilizer<T, S> {
             done: None,
             faults: Faults::default(),
         })
+    }
+
+    /// The camera the tables are built for.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
     }
 
     /// The fault counters.

@@ -429,22 +429,9 @@ mod tests {
     #[test]
     #[ignore = "needs GYROWARP_QEMU_OUTPUT (run by .ci/run after the QEMU runs)"]
     fn qemu_output_is_bit_identical_to_the_host() {
-        let paths = std::env::var("GYROWARP_QEMU_OUTPUT")
-            .expect("GYROWARP_QEMU_OUTPUT: QEMU output files, separated by ':'");
         let mut host = String::new();
         assert_eq!(run_text(DemoConfig::default(), &mut host), Ok(true));
-        for path in paths.split(':') {
-            let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
-            let target: String = text
-                .lines()
-                .filter(|l| !l.starts_with('#'))
-                .map(|l| format!("{l}\n"))
-                .collect();
-            if target != host {
-                let first = target.lines().zip(host.lines()).position(|(a, b)| a != b);
-                panic!("{path} differs from the host run (first differing line: {first:?})");
-            }
-        }
+        crate::qemu_check::compare_with_host("GYROWARP_QEMU_OUTPUT", &host);
     }
 
     #[test]

@@ -27,4 +27,9 @@
 pub mod bench;
 pub mod board;
 pub mod demo;
+#[cfg(test)]
+mod qemu_check;
+pub mod replay;
+#[cfg(target_os = "none")]
+pub mod semihosting;
 pub mod synthetic;

@@ -9,41 +9,17 @@
 #![no_std]
 #![no_main]
 
-use core::fmt::Write;
 use core::panic::PanicInfo;
 
-use cortex_m_semihosting::{debug, hio, hprintln};
-use gyrowarp_firmware::board::current as board;
+use cortex_m_semihosting::hprintln;
 use gyrowarp_firmware::demo::{run_text, DemoConfig};
+use gyrowarp_firmware::semihosting::{exit, run_and_exit};
 
 #[cortex_m_rt::entry]
 fn main() -> ! {
-    let ok = match hio::hstdout() {
-        Ok(mut out) => {
-            let header = writeln!(
-                out,
-                "# gyrowarp fusion-demo-qemu on {} ({})",
-                board::NAME,
-                board::CORE
-            );
-            header.is_ok() && run_text(DemoConfig::default(), &mut out) == Ok(true)
-        }
-        Err(()) => false, // no semihosting host: nothing to report to
-    };
-    exit(ok)
-}
-
-/// Ends the run through semihosting `SYS_EXIT`.
-fn exit(ok: bool) -> ! {
-    debug::exit(if ok {
-        debug::EXIT_SUCCESS
-    } else {
-        debug::EXIT_FAILURE
-    });
-    // SYS_EXIT does not return under QEMU; on a debugger that ignores it, stop here.
-    loop {
-        cortex_m::asm::wfi();
-    }
+    run_and_exit("fusion-demo-qemu", |out| {
+        run_text(DemoConfig::default(), out)
+    })
 }
 
 #[panic_handler]

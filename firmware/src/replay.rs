@@ -1,0 +1,288 @@
+//! The replay: a recorded log through the real pipeline, printed as integers.
+//!
+//! The log is `replay/hover/` (`gyrowarp simulate --scenario hover --duration 1
+//! --seed 7 --imu-rate 1000 --fps 30 --width 640 --height 480 --fx 500 --fy 500
+//! --readout-time 0.01 --tracks 0`), converted by build.rs into raw counts (±250 °/s,
+//! ±4 g) stamped by a 32-bit µs timer that wraps 1 s into the log. Per IMU sample, as the
+//! firmware's interrupts and main loop do it:
+//!
+//! ```text
+//! IMU[k] ─enqueue→ spsc queue ─┐                      ┌→ orientation (Q30 bits)
+//! VSYNC_US[f] ─enqueue→ queue ─┴→ Stabilizer::drain ──┤
+//!                     Stabilizer::service(timer_us) ──┴→ strip table ─stream_gwmt→ CRC-32
+//! ```
+//!
+//! and for every finished frame one line: the frame, its VSYNC instant, where its
+//! table came from, the orientation, the CRC-32 of the frame's GWMT mesh table (64-px
+//! cells, streamed, never held whole) and of its strip rotations; every
+//! [`FULL_EVERY`]-th frame also every strip in full. Only integers from the fixed-point
+//! state are printed, so the text is identical on every target and on the host:
+//! .ci/run compares QEMU's output with [`replay_text`] run here.
+
+use core::fmt;
+
+use gyrowarp_core::camera::{Camera, CameraConfig};
+use gyrowarp_core::fusion::FilterKind;
+use gyrowarp_core::imu::{AccelRange, GyroRange};
+use gyrowarp_core::pipeline::{
+    stream_gwmt, FrameOutput, ImuInput, RawReading, Stabilizer, StabilizerConfig, WarpSource,
+};
+use gyrowarp_core::warp::crc32::Crc32;
+use heapless::spsc::Queue;
+
+mod log {
+    use super::RawReading;
+    include!(concat!(env!("OUT_DIR"), "/replay_log.rs"));
+}
+
+/// Orientations the timeline holds: 64 ms at 1 kHz, more than a frame's lookup span
+/// (10 ms readout plus margins) plus the wait for its last row. Sized for the micro:bit's
+/// 16 KiB of RAM (see [`Replay`]).
+pub const TIMELINE: usize = 64;
+/// Strips per frame.
+pub const STRIPS: usize = 8;
+/// Mesh cell of the streamed GWMT table, px: 11 × 9 vertices at 640 × 480.
+pub const MESH_CELL: u16 = 64;
+/// Every this many frames, the strips are printed in full.
+pub const FULL_EVERY: u32 = 10;
+/// Capacity of the IMU queue between "interrupt" and main loop (inputs).
+const IMU_QUEUE: usize = 16;
+
+/// The pipeline as the replay runs it.
+pub type Replay = Stabilizer<TIMELINE, STRIPS>;
+
+/// The replay's pipeline settings: the log's ranges, Mahony with rest bias, 30 fps.
+pub fn config() -> StabilizerConfig {
+    StabilizerConfig {
+        gyro_range: GyroRange::Dps250,
+        accel_range: AccelRange::G4,
+        filter: FilterKind::Mahony,
+        frame_period_us: 33_333,
+        ..StabilizerConfig::default()
+    }
+}
+
+/// The log's camera; None if its numbers are refused (they are not: a test checks).
+pub fn camera() -> Option<Camera> {
+    let (w, h, fx, fy, cx, cy, readout) = log::CAMERA;
+    let mut c = CameraConfig::pinhole(w, h, fx, fy, cx, cy);
+    c.readout_time = readout;
+    Camera::new(&c).ok()
+}
+
+/// What the run did, checked at its end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Summary {
+    /// Frames finished.
+    pub frames: u32,
+    /// Of them, with a fresh table.
+    pub fresh: u32,
+}
+
+/// Column names of the per-frame line.
+pub const FRAME_HEADER: &str = "frame t_us source qw qx qy qz gwmt_crc strips_crc";
+
+/// Replays the whole log into `out` (header, one line per frame, strips in full every
+/// [`FULL_EVERY`] frames, the fault counters, the verdict). Returns whether the run
+/// passed its own check: every frame finished, all but at most one fresh, one timer
+/// wrap, no other fault.
+pub fn replay_text<W: fmt::Write>(out: &mut W) -> Result<bool, fmt::Error> {
+    let (Some(cam), cfg) = (camera(), config()) else {
+        writeln!(out, "replay: camera refused")?;
+        return Ok(false);
+    };
+    let Some(mut s) = Replay::new(cfg, cam) else {
+        writeln!(out, "replay: stabilizer refused the strip count")?;
+        return Ok(false);
+    };
+    writeln!(out, "{FRAME_HEADER}")?;
+    let mut imu: Queue<ImuInput, IMU_QUEUE> = Queue::new();
+    let mut vsync: Queue<u32, 4> = Queue::new();
+    let (mut imu_tx, mut imu_rx) = imu.split();
+    let (mut vs_tx, mut vs_rx) = vsync.split();
+    let mut summary = Summary::default();
+    let mut frames = log::VSYNC_US.iter().peekable();
+    for r in &log::IMU {
+        // The VSYNC interrupt fires before the sample taken after it.
+        while let Some(&&v) = frames.peek() {
+            if (r.timer_us.wrapping_sub(v) as i32) < 0 {
+                break;
+            }
+            if vs_tx.enqueue(v).is_err() {
+                writeln!(out, "replay: VSYNC queue full")?;
+                return Ok(false);
+            }
+            frames.next();
+        }
+        if imu_tx.enqueue(ImuInput::Sample(*r)).is_err() {
+            writeln!(out, "replay: IMU queue full")?;
+            return Ok(false);
+        }
+        s.drain(&mut imu_rx, &mut vs_rx);
+        let q = s.orientation().to_bits();
+        if let Some(f) = s.service(r.timer_us) {
+            summary.frames += 1;
+            summary.fresh += u32::from(f.source == WarpSource::Fresh);
+            write_frame(out, &cam, &f, q)?;
+        }
+    }
+    let faults = *s.faults();
+    writeln!(out, "faults: {faults:?}")?;
+    let clean = gyrowarp_core::pipeline::Faults {
+        timer_wraps: 1,
+        ..Default::default()
+    };
+    let ok = summary.frames == log::VSYNC_US.len() as u32
+        && summary.fresh + 1 >= summary.frames
+        && faults == clean;
+    writeln!(
+        out,
+        "frames {} fresh {} of {}",
+        summary.frames,
+        summary.fresh,
+        log::VSYNC_US.len()
+    )?;
+    writeln!(out, "replay-qemu: {}", if ok { "PASS" } else { "FAIL" })?;
+    Ok(ok)
+}
+
+/// One frame's line (and its strips every [`FULL_EVERY`] frames).
+fn write_frame<W: fmt::Write>(
+    out: &mut W,
+    cam: &Camera,
+    f: &FrameOutput<'_, STRIPS>,
+    q: [i32; 4],
+) -> fmt::Result {
+    let gwmt = stream_gwmt(cam, f.table, f.frame, f.t_frame, MESH_CELL, |_: &[u8]| {
+        Ok::<(), ()>(())
+    });
+    let mut strips = Crc32::new();
+    for st in f.table.strips() {
+        for b in st.rotation.to_bits() {
+            strips.update(&b.to_le_bytes());
+        }
+    }
+    let source = match f.source {
+        WarpSource::Fresh => "fresh",
+        WarpSource::LastGood => "last-good",
+        WarpSource::Identity => "identity",
+    };
+    write!(
+        out,
+        "{} {} {} {} {} {} {} ",
+        f.frame,
+        f.t_frame.nanos() / 1000,
+        source,
+        q[0],
+        q[1],
+        q[2],
+        q[3]
+    )?;
+    match gwmt {
+        Ok(crc) => write!(out, "{crc:08x}")?,
+        Err(_) => out.write_str("error")?,
+    }
+    writeln!(out, " {:08x}", strips.finish())?;
+    if f.frame.is_multiple_of(FULL_EVERY) {
+        for (i, st) in f.table.strips().iter().enumerate() {
+            let [w, x, y, z] = st.rotation.to_bits();
+            writeln!(
+                out,
+                "  strip {} rows {}+{} t_us {} rot {} {} {} {}",
+                i,
+                st.first_row,
+                st.rows,
+                st.row_time.nanos() / 1000,
+                w,
+                x,
+                y,
+                z
+            )?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A frame line (the columns of [`FRAME_HEADER`]) of a fresh table.
+    fn is_fresh_frame(line: &str) -> bool {
+        let fields: Vec<&str> = line.split(' ').collect();
+        fields.len() == FRAME_HEADER.split(' ').count() && fields[2] == "fresh"
+    }
+
+    #[test]
+    fn the_log_is_what_build_rs_says() {
+        // 2 s of IMU at 1 kHz (0.5 s before the first frame and after the last), 30
+        // frames at 30 fps from 0.5 s; the timer starts 1 s before its wrap.
+        assert_eq!(log::IMU.len(), 2001);
+        assert_eq!(log::VSYNC_US.len(), 30);
+        assert_eq!(log::IMU[0].timer_us, u32::MAX - 999_999);
+        assert_eq!(log::IMU[1000].timer_us, 0);
+        assert_eq!(log::VSYNC_US[0], u32::MAX - 499_999);
+        assert!(camera().is_some());
+        // At rest-ish hover the accelerometer reads about 1 g = 8192 counts at ±4 g.
+        let a = log::IMU[0].accel.map(|c| c as f64);
+        let g = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt() / 8192.0;
+        assert!((0.8..1.25).contains(&g), "{g}");
+    }
+
+    #[test]
+    fn replay_passes_and_fits_the_microbit() {
+        let mut text = String::new();
+        assert_eq!(replay_text(&mut text), Ok(true), "{text}");
+        let frames = text.lines().filter(|l| is_fresh_frame(l)).count();
+        assert_eq!(frames, 30, "{text}");
+        // Frames 0, 10 and 20 in full: 3 × 8 strip lines.
+        assert_eq!(
+            text.lines().filter(|l| l.starts_with("  strip")).count(),
+            24
+        );
+        // The pipeline, the two queues and the stack frame must fit 16 KiB with room
+        // for the rest of the program.
+        let bytes = core::mem::size_of::<Replay>();
+        assert!(bytes < 8 * 1024, "{bytes}");
+    }
+
+    #[test]
+    fn the_orientation_follows_the_log() {
+        // The hover's attitude stays within a few degrees of its start, and the camera
+        // looks horizontally (y down = −up in ENU): the last orientation is near
+        // the first, and not the identity.
+        let mut text = String::new();
+        replay_text(&mut text).unwrap();
+        let qs: Vec<[f64; 4]> = text
+            .lines()
+            .filter(|l| is_fresh_frame(l))
+            .map(|l| {
+                let v: Vec<f64> = l
+                    .split(' ')
+                    .skip(3)
+                    .take(4)
+                    .map(|x| x.parse::<f64>().unwrap() / (1u64 << 30) as f64)
+                    .collect();
+                [v[0], v[1], v[2], v[3]]
+            })
+            .collect();
+        for q in &qs {
+            let n: f64 = q.iter().map(|x| x * x).sum();
+            assert!((n - 1.0).abs() < 1e-3, "{q:?}");
+        }
+        let (a, b) = (qs[0], qs[qs.len() - 1]);
+        let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+        assert!(dot.abs() > 0.99, "{a:?} {b:?}");
+        assert!(a[0].abs() < 0.999, "{a:?}");
+    }
+
+    /// .ci/run runs `replay-qemu` on every QEMU board and then this test with
+    /// `GYROWARP_REPLAY_OUTPUT` naming the output files (separated by `:`).
+    #[test]
+    #[ignore = "needs GYROWARP_REPLAY_OUTPUT (run by .ci/run after the QEMU runs)"]
+    fn qemu_replay_is_bit_identical_to_the_host() {
+        let mut host = String::new();
+        assert_eq!(replay_text(&mut host), Ok(true));
+        crate::qemu_check::compare_with_host("GYROWARP_REPLAY_OUTPUT", &host);
+    }
+}
