@@ -46,6 +46,13 @@ const BOARDS: &[Board] = &[
         cfg: "microbit",
         targets: &["thumbv6m-none-eabi"],
     },
+    Board {
+        // A real flight controller (STM32F405, Cortex-M4F); only built, QEMU has no
+        // machine for it. Its binary is `speedybee-f405`.
+        name: "speedybee-f405-v4",
+        cfg: "speedybee_f405_v4",
+        targets: &["thumbv7em-none-eabihf"],
+    },
 ];
 
 /// The board used for a target when no `board-*` feature is given.
@@ -55,7 +62,7 @@ const DEFAULT_BOARD: &[(&str, &str)] = &[
 ];
 
 /// Binaries that link defmt (a global logger and defmt's panic handler).
-const DEFMT_BINS: &[&str] = &["fusion-demo"];
+const DEFMT_BINS: &[&str] = &["fusion-demo", "speedybee-f405"];
 
 fn main() {
     println!("cargo::rerun-if-changed=build.rs");

@@ -12,8 +12,12 @@
 pub mod microbit;
 #[cfg(board = "mps2_an386")]
 pub mod mps2_an386;
+#[cfg(board = "speedybee_f405_v4")]
+pub mod speedybee_f405_v4;
 
 #[cfg(board = "microbit")]
 pub use microbit as current;
 #[cfg(board = "mps2_an386")]
 pub use mps2_an386 as current;
+#[cfg(board = "speedybee_f405_v4")]
+pub use speedybee_f405_v4 as current;

@@ -1,0 +1,226 @@
+//! gyrowarp on the SpeedyBee F405 V4 flight controller (pin map and clocks:
+//! src/board/speedybee_f405_v4.rs): the ICM-42688-P's FIFO over SPI1, the camera's VSYNC
+//! captured by TIM2, one GWMT warp table per frame out over USART1, defmt over RTT, the
+//! independent watchdog.
+//!
+//! One main loop, no interrupt handlers: our code may not use `unsafe`, which unmasking
+//! an NVIC line needs, and nothing here needs one —
+//! - the IMU buffers its samples in its FIFO with their own timestamps, and its INT1
+//!   edge (EXTI4) is a pending flag the loop checks; the loop (the "interrupt" side,
+//!   [`ImuLink::on_data_ready`]) then reads the FIFO into the spsc queue;
+//! - VSYNC is latched in hardware by TIM2's input capture (the µs counter at the edge),
+//!   so the stamp carries no software latency; the loop moves it into the VSYNC queue;
+//! - the Stabilizer (consumer side) drains both queues and, when a frame's table is
+//!   ready (or its fallback is due), it is streamed out row by row; the IMU and VSYNC
+//!   are serviced between the chunks of a table, so a table in flight delays them by
+//!   one chunk (64 B, 0.3 ms at 2 Mbaud) at most.
+#![no_std]
+#![no_main]
+
+use defmt_rtt as _;
+use panic_probe as _;
+
+use gyrowarp_core::camera::{Camera, CameraConfig};
+use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge};
+use gyrowarp_core::pipeline::{stream_gwmt, ImuInput, Stabilizer, StabilizerConfig, WarpSource};
+use gyrowarp_firmware::board::current as board;
+use gyrowarp_firmware::link::{start_imu, ImuLink, FIFO_BUF};
+use heapless::spsc::Queue;
+
+use embedded_hal_bus::spi::ExclusiveDevice;
+use stm32f4xx_hal::gpio::{Edge, ExtiPin, PinState};
+use stm32f4xx_hal::pac;
+use stm32f4xx_hal::prelude::*;
+use stm32f4xx_hal::rcc::Config as RccConfig;
+use stm32f4xx_hal::spi::{Mode, Phase, Polarity};
+use stm32f4xx_hal::timer::Timer;
+use stm32f4xx_hal::watchdog::IndependentWatchdog;
+
+/// Orientations in the timeline: 64 ms at 1 kHz (a frame's readout and the wait for its
+/// last row fit well inside).
+const TIMELINE: usize = 64;
+/// Strips per frame.
+const STRIPS: usize = 16;
+/// Mesh cell of the GWMT tables, px.
+const MESH_CELL: u16 = 64;
+/// The FIFO is read at least this often even without an INT1 edge, µs (a missed edge
+/// must not stall the IMU).
+const POLL_US: u32 = 5_000;
+/// A defmt status line every this many frames.
+const STATUS_EVERY: u32 = 300;
+
+#[cortex_m_rt::entry]
+fn main() -> ! {
+    let (Some(dp), Some(cp)) = (pac::Peripherals::take(), cortex_m::Peripherals::take()) else {
+        defmt::panic!("peripherals taken twice");
+    };
+    let mut rcc = dp.RCC.freeze(
+        RccConfig::hse(board::HSE_HZ.Hz())
+            .sysclk(board::SYSCLK_HZ.Hz())
+            .pclk1(42.MHz())
+            .pclk2(84.MHz()),
+    );
+    let mut syscfg = dp.SYSCFG.constrain(&mut rcc);
+    let mut exti = dp.EXTI;
+    let gpioa = dp.GPIOA.split(&mut rcc);
+    let gpioc = dp.GPIOC.split(&mut rcc);
+
+    // The watchdog first: a hang during start-up resets the board too.
+    let mut watchdog = IndependentWatchdog::new(dp.IWDG);
+    watchdog.start(board::WATCHDOG_MS.millis());
+
+    // TIM2: free-running 32-bit µs counter, channel 2 captures VSYNC on PA1 (AF1). The
+    // HAL's Timer enables and resets TIM2's clock; the PAC programs the capture.
+    let tim2 = Timer::new(dp.TIM2, &mut rcc).release();
+    let _vsync_pin = gpioa.pa1.into_alternate::<1>();
+    tim2.psc().write(|w| {
+        w.psc()
+            .set((board::TIM2_CLOCK_HZ / board::TIMER_HZ - 1) as u16)
+    });
+    tim2.ccmr1_input().modify(|_, w| w.cc2s().ti2());
+    tim2.ccer()
+        .modify(|_, w| w.cc2p().clear_bit().cc2np().clear_bit().cc2e().set_bit());
+    tim2.egr().write(|w| w.ug().set_bit()); // load the prescaler
+    tim2.cr1().modify(|_, w| w.cen().set_bit());
+    let now_us = || tim2.cnt().read().bits();
+
+    // Warp tables out: USART1 TX on PA9.
+    let Ok(mut tx) = dp.USART1.tx(gpioa.pa9, board::TABLE_BAUD.bps(), &mut rcc) else {
+        defmt::panic!("USART1 refused {} baud", board::TABLE_BAUD);
+    };
+
+    // The IMU: SPI1 mode 3 on PA5/PA6/PA7, chip select PA4, INT1 on PC4 (EXTI4).
+    let spi = dp.SPI1.spi(
+        (Some(gpioa.pa5), Some(gpioa.pa6), Some(gpioa.pa7)),
+        Mode {
+            polarity: Polarity::IdleHigh,
+            phase: Phase::CaptureOnSecondTransition,
+        },
+        board::IMU_SPI_HZ.Hz(),
+        &mut rcc,
+    );
+    let cs = gpioa.pa4.into_push_pull_output_in_state(PinState::High);
+    let mut delay = cp.SYST.delay(&rcc.clocks);
+    // A GPIO chip select cannot fail on this HAL (its error type is Infallible).
+    let Ok(spi) = ExclusiveDevice::new_no_delay(spi, cs);
+    let mut int1 = gpioc.pc4.into_pull_down_input();
+    int1.make_interrupt_source(&mut syscfg);
+    int1.trigger_on_edge(&mut exti, Edge::Rising);
+    int1.enable_interrupt(&mut exti);
+
+    let mut link = ImuLink::new();
+    let imu_config = ImuConfig {
+        // INT1 every 8 samples (8 ms at 1 kHz); the FSYNC pin is not wired on this board.
+        watermark_packets: 8,
+        fsync: None::<FsyncEdge>,
+        ..ImuConfig::default()
+    };
+    let mut imu = start_imu(spi, imu_config, &mut delay, link.faults_mut()).ok();
+    if imu.is_some() {
+        defmt::info!("ICM-42688-P ready: {}", imu_config);
+    }
+
+    // The camera: 640 × 480, f = 500 px, 10 ms rolling-shutter readout (replace with the
+    // fitted model's numbers: `gyrowarp lab fit`).
+    let mut cam = CameraConfig::pinhole(640, 480, 500.0, 500.0, 319.5, 239.5);
+    cam.readout_time = 0.010;
+    let Ok(camera) = Camera::new(&cam) else {
+        defmt::panic!("camera refused");
+    };
+    let (gyro_range, accel_range) = imu_config.sample_ranges();
+    let cfg = StabilizerConfig {
+        gyro_range,
+        accel_range,
+        ..StabilizerConfig::default()
+    };
+    // The Stabilizer keeps its copy; this one describes the tables' grid.
+    let out_camera = camera;
+    let Some(mut stabilizer) = Stabilizer::<TIMELINE, STRIPS>::new(cfg, camera) else {
+        defmt::panic!("strip count does not fit the camera");
+    };
+
+    let mut imu_queue: Queue<ImuInput, 64> = Queue::new();
+    let mut vsync_queue: Queue<u32, 4> = Queue::new();
+    let (mut imu_tx, mut imu_rx) = imu_queue.split();
+    let (mut vsync_tx, mut vsync_rx) = vsync_queue.split();
+    let mut buf = [0u8; FIFO_BUF];
+    let mut last_read = now_us();
+    let mut sent = 0u32;
+    defmt::info!(
+        "gyrowarp on {}: {} x {} px, {} strips, GWMT {}-px cells on USART1",
+        board::NAME,
+        640,
+        480,
+        STRIPS,
+        MESH_CELL
+    );
+
+    // The producer side: VSYNC captures and IMU reads into the queues.
+    let mut produce = |link: &mut ImuLink,
+                       imu_tx: &mut heapless::spsc::Producer<'_, ImuInput>,
+                       vsync_tx: &mut heapless::spsc::Producer<'_, u32>| {
+        let sr = tim2.sr().read();
+        if sr.cc2if().bit_is_set() {
+            // Reading CCR2 clears CC2IF; CC2OF means a VSYNC was overwritten unread.
+            let t = tim2.ccr2().read().bits();
+            if sr.cc2of().bit_is_set() {
+                tim2.sr().modify(|_, w| w.cc2of().clear_bit());
+                defmt::warn!("VSYNC capture overrun");
+            }
+            if vsync_tx.enqueue(t).is_err() {
+                defmt::warn!("VSYNC queue full");
+            }
+        }
+        let now = now_us();
+        let due = now.wrapping_sub(last_read) >= POLL_US;
+        if int1.check_interrupt() || due {
+            int1.clear_interrupt_pending_bit();
+            if let Some(imu) = imu.as_mut() {
+                link.on_data_ready(imu, now, &mut buf, imu_tx, None);
+            }
+            last_read = now;
+        }
+    };
+
+    loop {
+        watchdog.feed();
+        produce(&mut link, &mut imu_tx, &mut vsync_tx);
+        stabilizer.drain(&mut imu_rx, &mut vsync_rx);
+        let Some(frame) = stabilizer.service(now_us()) else {
+            continue;
+        };
+        let (n, t, source) = (frame.frame, frame.t_frame, frame.source);
+        let result = stream_gwmt(
+            &out_camera,
+            frame.table,
+            n,
+            t,
+            MESH_CELL,
+            |bytes: &[u8]| {
+                produce(&mut link, &mut imu_tx, &mut vsync_tx);
+                tx.bwrite_all(bytes).map_err(|_| ())
+            },
+        );
+        match result {
+            Ok(crc) if source != WarpSource::Fresh => {
+                defmt::warn!(
+                    "frame {}: fallback {} sent (crc {=u32:#010x})",
+                    n,
+                    source,
+                    crc
+                )
+            }
+            Ok(crc) => defmt::trace!("frame {} sent (crc {=u32:#010x})", n, crc),
+            Err(e) => defmt::error!("frame {}: table not sent: {}", n, e),
+        }
+        sent = sent.wrapping_add(1);
+        if sent.is_multiple_of(STATUS_EVERY) {
+            defmt::info!(
+                "{} frames; faults {}; link {}",
+                sent,
+                stabilizer.faults(),
+                link.faults()
+            );
+        }
+    }
+}
