@@ -8,6 +8,11 @@
 //! main loop: Stabilizer::service(now_us) ──▶ FrameOutput { source: Fresh | LastGood | Identity, table }
 //! ```
 //!
+//! The IMU side is [`ImuLink`] ([`fifo_in`]): it reads the ICM-42688-P's FIFO,
+//! stamps the samples on the µs timer and queues them, FSYNC-tagged samples also as
+//! frame starts; [`stream_gwmt`] ([`wire_out`]) sends a finished frame's table in the
+//! GWMT wire format, row by row.
+//!
 //! The queues are `heapless::spsc::Queue`s owned by the firmware (statics split into a
 //! producer for the interrupt and a consumer for the main loop); the Stabilizer takes
 //! the consumers in [`Stabilizer::drain`]. Timestamps are readings of one free-running
@@ -34,8 +39,10 @@
 //! The virtual camera is locked (the orientation at the first frame's mid-readout): the
 //! smoother (another branch) replaces [`Stabilizer::virtual_orientation`].
 
+pub mod fifo_in;
 pub mod wire_out;
 
+pub use fifo_in::{start_imu, FifoRead, ImuLink, LinkFaults};
 pub use wire_out::{stream_gwmt, StreamError};
 
 use heapless::spsc::Consumer;

@@ -512,3 +512,91 @@ fn gyro_group_delay_prior_for_the_lab() {
     let d = fast.gyro_group_delay().unwrap().nanos();
     assert!((90_000..100_000).contains(&d), "{d}"); // 57 + 40 µs
 }
+
+#[test]
+fn fifo_packets_reach_the_stabilizer_through_the_queue_with_the_fsync_frame_start() {
+    use gyrowarp_core::camera::{Camera, CameraConfig};
+    use gyrowarp_core::pipeline::{ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource};
+    use heapless::spsc::Queue;
+
+    // Three packets 1 ms apart; the second carries an FSYNC edge 20 counts = 320 µs
+    // before it (the camera's VSYNC wired to the FSYNC pin).
+    let mut fifo = Vec::new();
+    fifo.extend(packet3(H_ODR, [0, 0, 2048], [0, 0, 16], 0, 2000));
+    fifo.extend(packet3(H_FSYNC, [0, 0, 2048], [0, 0, 16], 0, 20));
+    fifo.extend(packet3(H_ODR, [0, 0, 2048], [0, 0, 16], 0, 2125));
+    let more = flat(vec![
+        spi_read(Reg::INT_STATUS, &[0x00, 0x00, 48]),
+        spi_read(Reg::FIFO_DATA, &fifo),
+    ]);
+    let mut imu = ready_spi(Config::default(), more);
+    let mut imu_q: Queue<ImuInput, 8> = Queue::new();
+    let mut vsync_q: Queue<u32, 4> = Queue::new();
+    let (mut imu_tx, mut imu_rx) = imu_q.split();
+    let (mut vs_tx, mut vs_rx) = vsync_q.split();
+    let mut link = ImuLink::new();
+    let mut buf = [0u8; 64];
+    // The read happens at µs-timer reading 50 000: the newest sample is stamped there,
+    // the others by the FIFO clock's spacing (1 ms), the frame start 320 µs before the
+    // tagged sample.
+    let n = link.on_data_ready(&mut imu, 50_000, &mut buf, &mut imu_tx, Some(&mut vs_tx));
+    assert_eq!(n, 3);
+    imu.destroy().done();
+
+    let mut cam = CameraConfig::pinhole(320, 240, 250.0, 250.0, 159.5, 119.5);
+    cam.readout_time = 0.0;
+    let cfg = StabilizerConfig {
+        gyro_range: GyroRange::Dps2000,
+        accel_range: AccelRange::G16,
+        ..StabilizerConfig::default()
+    };
+    let mut s: Stabilizer<32, 2> = Stabilizer::new(cfg, Camera::new(&cam).unwrap()).unwrap();
+    s.drain(&mut imu_rx, &mut vs_rx);
+    // All three samples are in the timeline at the stamps above (µs → ns).
+    let (first, newest) = s.timeline().span().unwrap();
+    assert_eq!((first.nanos(), newest.nanos()), (48_000_000, 50_000_000));
+    assert_eq!(*s.faults(), Default::default());
+    // The frame started at 49 000 − 320 µs on the same timer; with a global shutter its
+    // lookup span lies inside the timeline, so its table is built from these samples.
+    let f = s.service(50_000).expect("the frame is covered");
+    assert_eq!(f.t_frame.nanos(), 48_680_000);
+    assert_eq!(f.frame, 0);
+    assert_eq!(f.source, WarpSource::Fresh);
+}
+
+#[test]
+fn a_wrong_who_am_i_at_start_up_is_counted_and_the_frames_get_the_identity() {
+    use gyrowarp_core::camera::{Camera, CameraConfig};
+    use gyrowarp_core::pipeline::{start_imu, ImuLink, Stabilizer, StabilizerConfig, WarpSource};
+
+    // init: bank 0, soft reset, then WHO_AM_I reads 0x00 (a dead bus) instead of 0x47.
+    let t = flat(vec![
+        spi_write(Reg::REG_BANK_SEL, 0),
+        spi_write(Reg::DEVICE_CONFIG, 0x01),
+        spi_read(Reg::WHO_AM_I, &[0x00]),
+    ]);
+    let mut link = ImuLink::new();
+    let r = start_imu(
+        SpiMock::new(&t),
+        Config::default(),
+        &mut NoopDelay::new(),
+        link.faults_mut(),
+    );
+    let Err(mut spi) = r else {
+        panic!("a wrong WHO_AM_I must not give a driver")
+    };
+    spi.done();
+    assert_eq!(link.faults().who_am_i, 1);
+    assert_eq!(link.faults().init_bus_errors, 0);
+    // No IMU: VSYNCs come, no sample does; the frame waits out the stall timeout (20 ms)
+    // and is answered with the identity, not with a table from no data.
+    let mut cam = CameraConfig::pinhole(320, 240, 250.0, 250.0, 159.5, 119.5);
+    cam.readout_time = 0.01;
+    let mut s: Stabilizer<32, 2> =
+        Stabilizer::new(StabilizerConfig::default(), Camera::new(&cam).unwrap()).unwrap();
+    s.frame_start(1_000);
+    assert!(s.service(10_000).is_none());
+    let f = s.service(30_000).expect("the stall answers the frame");
+    assert_eq!(f.source, WarpSource::Identity);
+    assert_eq!(s.faults().imu_stalls, 1);
+}

@@ -27,7 +27,6 @@
 pub mod bench;
 pub mod board;
 pub mod demo;
-pub mod link;
 #[cfg(test)]
 mod qemu_check;
 pub mod replay;

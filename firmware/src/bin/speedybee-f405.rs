@@ -7,7 +7,7 @@
 //! an NVIC line needs, and nothing here needs one —
 //! - the IMU buffers its samples in its FIFO with their own timestamps, and its INT1
 //!   edge (EXTI4) is a pending flag the loop checks; the loop (the "interrupt" side,
-//!   [`ImuLink::on_data_ready`]) then reads the FIFO into the spsc queue;
+//!   `ImuLink::on_data_ready`) then reads the FIFO into the spsc queue;
 //! - VSYNC is latched in hardware by TIM2's input capture (the µs counter at the edge),
 //!   so the stamp carries no software latency; the loop moves it into the VSYNC queue;
 //! - the Stabilizer (consumer side) drains both queues and, when a frame's table is
@@ -22,9 +22,11 @@ use panic_probe as _;
 
 use gyrowarp_core::camera::{Camera, CameraConfig};
 use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge};
-use gyrowarp_core::pipeline::{stream_gwmt, ImuInput, Stabilizer, StabilizerConfig, WarpSource};
+use gyrowarp_core::pipeline::fifo_in::FIFO_BUF;
+use gyrowarp_core::pipeline::{
+    start_imu, stream_gwmt, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
+};
 use gyrowarp_firmware::board::current as board;
-use gyrowarp_firmware::link::{start_imu, ImuLink, FIFO_BUF};
 use heapless::spsc::Queue;
 
 use embedded_hal_bus::spi::ExclusiveDevice;

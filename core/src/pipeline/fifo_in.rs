@@ -1,5 +1,6 @@
-//! The glue between the IMU's data-ready event and the [`Stabilizer`]'s queue: what a
-//! board's IMU handler does, free of hardware so that it is tested on the host.
+//! FIFO packets into the [`Stabilizer`]: what a board's IMU data-ready handler does
+//! (the producer side of the spsc queue), free of hardware so that it is tested on the
+//! host.
 //!
 //! ```text
 //! INT1 (data ready) ─▶ ImuLink::on_data_ready(timer_us) ─read_fifo─▶ FifoSample batch
@@ -28,14 +29,15 @@
 //! ([`LinkFaults`]) and leaves the board without an IMU: the Stabilizer then sees no
 //! samples, declares the IMU stalled and sends the identity (no correction).
 //!
-//! [`Stabilizer`]: gyrowarp_core::pipeline::Stabilizer
+//! [`Stabilizer`]: super::Stabilizer
 
 use embedded_hal::delay::DelayNs;
 use embedded_hal::spi::SpiDevice;
-use gyrowarp_core::imu::drivers::icm42688::{Config, Icm42688, Ready};
-use gyrowarp_core::imu::drivers::{Error, FifoSample, Interface, SpiInterface};
-use gyrowarp_core::pipeline::{ImuInput, RawReading};
 use heapless::spsc::Producer;
+
+use super::{ImuInput, RawReading};
+use crate::imu::drivers::icm42688::{Config, Icm42688, Ready};
+use crate::imu::drivers::{Error, FifoSample, Interface, SpiInterface};
 
 /// Samples read per data-ready event at most (the FIFO buffer holds this many 16-byte
 /// packets; the rest stays in the FIFO for the next event).
@@ -45,7 +47,7 @@ pub const FIFO_BUF: usize = BATCH * 16;
 
 /// Faults the glue itself counts (the Stabilizer counts the rest).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(target_os = "none", derive(defmt::Format))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct LinkFaults {
     /// Start-ups that read a wrong WHO_AM_I (wrong chip, chip select, dead bus).
     pub who_am_i: u32,
@@ -93,34 +95,20 @@ pub fn start_imu<SPI: SpiDevice, D: DelayNs>(
             match failed.error {
                 Error::WhoAmI(v) => {
                     faults.who_am_i = faults.who_am_i.saturating_add(1);
-                    log_warn_who_am_i(v);
+                    warn!(
+                        "IMU WHO_AM_I read {=u8:#04x}, not 0x47: no IMU, identity warp",
+                        v
+                    );
                 }
                 _ => {
                     faults.init_bus_errors = faults.init_bus_errors.saturating_add(1);
-                    log_warn_init();
+                    warn!("IMU start-up failed on the bus: no IMU, identity warp");
                 }
             }
             Err(failed.device.destroy())
         }
     }
 }
-
-#[cfg(target_os = "none")]
-fn log_warn_who_am_i(v: u8) {
-    defmt::warn!(
-        "IMU WHO_AM_I read {=u8:#04x}, not 0x47: no IMU, identity warp",
-        v
-    );
-}
-#[cfg(not(target_os = "none"))]
-fn log_warn_who_am_i(_: u8) {}
-
-#[cfg(target_os = "none")]
-fn log_warn_init() {
-    defmt::warn!("IMU start-up failed on the bus: no IMU, identity warp");
-}
-#[cfg(not(target_os = "none"))]
-fn log_warn_init() {}
 
 /// The IMU side of the link: stamps FIFO batches onto the µs timer and queues them.
 #[derive(Debug, Clone, Default)]
@@ -228,21 +216,12 @@ impl ImuLink {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::camera::{Camera, CameraConfig};
+    use crate::imu::{AccelRange, GyroRange, RawSample};
+    use crate::pipeline::{Stabilizer, StabilizerConfig};
+    use crate::time::{Duration, Instant};
     use embedded_hal::spi::ErrorKind;
-    use embedded_hal_mock::eh1::delay::NoopDelay;
-    use embedded_hal_mock::eh1::spi::{Mock as SpiMock, Transaction as SpiTrans};
-    use gyrowarp_core::camera::{Camera, CameraConfig};
-    use gyrowarp_core::imu::{AccelRange, GyroRange, RawSample};
-    use gyrowarp_core::pipeline::{Stabilizer, StabilizerConfig, WarpSource};
-    use gyrowarp_core::time::{Duration, Instant};
     use heapless::spsc::Queue;
-
-    // ICM-42688-P registers (DS-000347 rev 1.7, user bank 0), restated here.
-    const REG_BANK_SEL: u8 = 0x76;
-    const DEVICE_CONFIG: u8 = 0x11;
-    const WHO_AM_I: u8 = 0x75;
-    /// SPI read: register address with bit 7 set.
-    const READ: u8 = 0x80;
 
     /// A FIFO that hands out scripted results.
     struct FakeFifo(std::vec::Vec<Result<std::vec::Vec<FifoSample>, Error<ErrorKind>>>);
@@ -371,43 +350,5 @@ mod tests {
             ..StabilizerConfig::default()
         };
         Stabilizer::new(cfg, Camera::new(&c).unwrap()).unwrap()
-    }
-
-    #[test]
-    fn a_wrong_who_am_i_is_counted_and_the_frames_get_the_identity() {
-        // init: bank 0, soft reset, then WHO_AM_I reads 0x00 (a dead bus) instead of 0x47.
-        let t = [
-            SpiTrans::transaction_start(),
-            SpiTrans::write_vec(vec![REG_BANK_SEL, 0]),
-            SpiTrans::transaction_end(),
-            SpiTrans::transaction_start(),
-            SpiTrans::write_vec(vec![DEVICE_CONFIG, 0x01]),
-            SpiTrans::transaction_end(),
-            SpiTrans::transaction_start(),
-            SpiTrans::write_vec(vec![WHO_AM_I | READ]),
-            SpiTrans::read_vec(vec![0x00]),
-            SpiTrans::transaction_end(),
-        ];
-        let mut link = ImuLink::new();
-        let r = start_imu(
-            SpiMock::new(&t),
-            Config::default(),
-            &mut NoopDelay::new(),
-            link.faults_mut(),
-        );
-        let Err(mut spi) = r else {
-            panic!("a wrong WHO_AM_I must not give a driver")
-        };
-        spi.done();
-        assert_eq!(link.faults().who_am_i, 1);
-        assert_eq!(link.faults().init_bus_errors, 0);
-        // No IMU: VSYNCs come, no sample does; the frame waits out the stall timeout and
-        // is answered with the identity, not with a table from no data.
-        let mut s = stabilizer();
-        s.frame_start(1_000);
-        assert!(s.service(10_000).is_none());
-        let f = s.service(30_000).expect("the stall answers the frame");
-        assert_eq!(f.source, WarpSource::Identity);
-        assert_eq!(s.faults().imu_stalls, 1);
     }
 }
