@@ -15,9 +15,9 @@
 //! and for every finished frame one line: the frame, its VSYNC instant, where its
 //! table came from, the orientation, the CRC-32 of the frame's GWMT mesh table (64-px
 //! cells, streamed, never held whole) and of its strip rotations; every
-//! [`FULL_EVERY`]-th frame also every strip in full. Only integers from the fixed-point
-//! state are printed, so the text is identical on every target and on the host:
-//! .ci/run compares QEMU's output with [`replay_text`] run here.
+//! [`FULL_EVERY`]-th frame also every strip and mesh row [`MESH_ROW`] in full. Only
+//! integers from the fixed-point state are printed, so the text is identical on every
+//! target and on the host: .ci/run compares QEMU's output with [`replay_text`] run here.
 
 use core::fmt;
 
@@ -43,8 +43,12 @@ pub const TIMELINE: usize = 64;
 pub const STRIPS: usize = 8;
 /// Mesh cell of the streamed GWMT table, px: 11 × 9 vertices at 640 × 480.
 pub const MESH_CELL: u16 = 64;
-/// Every this many frames, the strips are printed in full.
+/// Every this many frames, the strips and one mesh row are printed in full.
 pub const FULL_EVERY: u32 = 10;
+/// The mesh row printed in full (the middle one of 9), source pixels as Px raw.
+pub const MESH_ROW: usize = 4;
+/// Widest mesh row the replay prints (640 px / 64 + 1 = 11 vertices).
+const MAX_COLS: usize = 16;
 /// Capacity of the IMU queue between "interrupt" and main loop (inputs).
 const IMU_QUEUE: usize = 16;
 
@@ -153,7 +157,22 @@ fn write_frame<W: fmt::Write>(
     f: &FrameOutput<'_, STRIPS>,
     q: [i32; 4],
 ) -> fmt::Result {
-    let gwmt = stream_gwmt(cam, f.table, f.frame, f.t_frame, MESH_CELL, |_: &[u8]| {
+    // Keep the bytes of mesh row MESH_ROW as they stream past (the rest only feeds the
+    // CRC): header 40 B, then rows of cols × 8 B.
+    let cols = cam.width().div_ceil(MESH_CELL as u32) as usize + 1;
+    let row_start = gyrowarp_core::warp::wire::HEADER_LEN + MESH_ROW * cols * 8;
+    let mut row = [0u8; MAX_COLS * 8];
+    let mut at = 0usize;
+    let gwmt = stream_gwmt(cam, f.table, f.frame, f.t_frame, MESH_CELL, |b: &[u8]| {
+        for (k, &byte) in b.iter().enumerate() {
+            let i = (at + k).wrapping_sub(row_start);
+            if i < cols * 8 {
+                if let Some(r) = row.get_mut(i) {
+                    *r = byte;
+                }
+            }
+        }
+        at += b.len();
         Ok::<(), ()>(())
     });
     let mut strips = Crc32::new();
@@ -184,6 +203,15 @@ fn write_frame<W: fmt::Write>(
     }
     writeln!(out, " {:08x}", strips.finish())?;
     if f.frame.is_multiple_of(FULL_EVERY) {
+        write!(out, "  mesh row {MESH_ROW}:")?;
+        for v in row.chunks_exact(8).take(cols.min(MAX_COLS)) {
+            if let Ok(b) = <[u8; 8]>::try_from(v) {
+                let x = i32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                let y = i32::from_le_bytes([b[4], b[5], b[6], b[7]]);
+                write!(out, " {x},{y}")?;
+            }
+        }
+        writeln!(out)?;
         for (i, st) in f.table.strips().iter().enumerate() {
             let [w, x, y, z] = st.rotation.to_bits();
             writeln!(
