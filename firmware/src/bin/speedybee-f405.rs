@@ -59,8 +59,8 @@ fn main() -> ! {
     let mut rcc = dp.RCC.freeze(
         RccConfig::hse(board::HSE_HZ.Hz())
             .sysclk(board::SYSCLK_HZ.Hz())
-            .pclk1(42.MHz())
-            .pclk2(84.MHz()),
+            .pclk1(board::PCLK1_HZ.Hz())
+            .pclk2(board::PCLK2_HZ.Hz()),
     );
     let mut syscfg = dp.SYSCFG.constrain(&mut rcc);
     let mut exti = dp.EXTI;
@@ -75,10 +75,17 @@ fn main() -> ! {
     // HAL's Timer enables and resets TIM2's clock; the PAC programs the capture.
     let tim2 = Timer::new(dp.TIM2, &mut rcc).release();
     let _vsync_pin = gpioa.pa1.into_alternate::<1>();
-    tim2.psc().write(|w| {
-        w.psc()
-            .set((board::TIM2_CLOCK_HZ / board::TIMER_HZ - 1) as u16)
-    });
+    // Prescaler: the APB1 timer clock (84 MHz with the clocks above) divided down to
+    // 1 MHz; refuse a clock tree that does not divide evenly.
+    let timclk = rcc.clocks.timclk1().raw();
+    let psc = timclk / board::TIMER_HZ;
+    if psc == 0 || psc > 1 << 16 || psc * board::TIMER_HZ != timclk {
+        defmt::panic!("TIM2 clock {} Hz gives no 1 MHz count", timclk);
+    }
+    tim2.psc().write(|w| w.psc().set((psc - 1) as u16));
+    // Count the full 32 bits: 0 … 2³² − 1 µs, then wrap (71.6 min; the Stabilizer extends
+    // it). An ARR of 0 would hold the counter.
+    tim2.arr().write(|w| w.arr().set(u32::MAX));
     tim2.ccmr1_input().modify(|_, w| w.cc2s().ti2());
     tim2.ccer()
         .modify(|_, w| w.cc2p().clear_bit().cc2np().clear_bit().cc2e().set_bit());
@@ -130,6 +137,10 @@ fn main() -> ! {
         defmt::panic!("camera refused");
     };
     let (gyro_range, accel_range) = imu_config.sample_ranges();
+    // Calibration and clock map: identity here. The board mounts the IMU turned 90° CW
+    // (Betaflight's GYRO_1_ALIGN) and the camera adds its own mounting and VSYNC-to-row-0
+    // delay: put the lab's fitted imu_axes / imu_rotation (`Calibration::new`) and
+    // time_offset (`TimeMap`) here.
     let cfg = StabilizerConfig {
         gyro_range,
         accel_range,

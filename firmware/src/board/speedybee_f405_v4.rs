@@ -34,10 +34,12 @@ pub const CORE: &str = "Cortex-M4F (STM32F405RGT6)";
 pub const HSE_HZ: u32 = 8_000_000;
 /// System clock, Hz: the F405's maximum; APB1 runs at 42 MHz, its timers at 84 MHz.
 pub const SYSCLK_HZ: u32 = 168_000_000;
-/// TIM2's counter clock, Hz: APB1 timers at 84 MHz, prescaler 84 → 1 MHz, the µs timer.
+/// APB1 clock, Hz (its maximum); its timers, TIM2 among them, run at twice that, 84 MHz.
+pub const PCLK1_HZ: u32 = 42_000_000;
+/// APB2 clock, Hz (its maximum; USART1 and SPI1 are on it).
+pub const PCLK2_HZ: u32 = 84_000_000;
+/// TIM2's counter clock, Hz: 84 MHz / prescaler 84 = 1 MHz, the µs timer.
 pub const TIMER_HZ: u32 = 1_000_000;
-/// TIM2 input clock, Hz (APB1 × 2).
-pub const TIM2_CLOCK_HZ: u32 = 84_000_000;
 /// SPI1 clock for the ICM-42688-P, Hz (the chip takes up to 24 MHz).
 pub const IMU_SPI_HZ: u32 = 8_000_000;
 /// USART1 baud rate of the warp-table stream: 2 Mbaud = 200 kB/s, ten times what a
