@@ -205,15 +205,18 @@ struct Pending {
     t: Instant,
 }
 
-/// The pipeline with a timeline of `T` orientations and `S` strips per frame.
+/// The pipeline with a timeline of `T` orientations and `S` strips per frame, fusing with
+/// the filter `F`: [`AnyFilter`] (chosen at run time by [`StabilizerConfig::filter`],
+/// [`Stabilizer::new`]) or one filter type ([`Stabilizer::with_filter`]), which links
+/// only that filter's code — what a flash-limited board wants.
 ///
 /// Memory: everything is inline (`size_of::<Stabilizer<320, 32>>()` ≈ 15 KiB: the
 /// timeline, two strip tables — the current and the identity — and the filter).
 #[derive(Debug, Clone)]
-pub struct Stabilizer<const T: usize, const S: usize> {
+pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     cfg: StabilizerConfig,
     camera: Camera,
-    filter: AnyFilter,
+    filter: F,
     timeline: Timeline<T>,
     clock: Clock,
     last_sample: Option<Instant>,
@@ -231,9 +234,18 @@ pub struct Stabilizer<const T: usize, const S: usize> {
 }
 
 impl<const T: usize, const S: usize> Stabilizer<T, S> {
-    /// A stabilizer for `camera`; None when `S` strips do not fit the image (0 or more
-    /// than its height).
+    /// A stabilizer for `camera` with the filter `cfg.filter` (rest bias per
+    /// `cfg.rest_bias`); None when `S` strips do not fit the image (0 or more than its
+    /// height).
     pub fn new(cfg: StabilizerConfig, camera: Camera) -> Option<Self> {
+        Self::with_filter(cfg, camera, AnyFilter::new(cfg.filter, cfg.rest_bias))
+    }
+}
+
+impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
+    /// A stabilizer for `camera` fusing with `filter` (`cfg.filter` and `cfg.rest_bias`
+    /// are not used); None when `S` strips do not fit the image.
+    pub fn with_filter(cfg: StabilizerConfig, camera: Camera, filter: F) -> Option<Self> {
         let fixed = FnSource(|_| Ok::<Quat, TimelineError>(Quat::IDENTITY));
         let identity = StripTable::build(&FrameWarp::new(
             &camera,
@@ -245,7 +257,7 @@ impl<const T: usize, const S: usize> Stabilizer<T, S> {
         Some(Self {
             cfg,
             camera,
-            filter: AnyFilter::new(cfg.filter, cfg.rest_bias),
+            filter,
             timeline: Timeline::new(cfg.time_map),
             clock: Clock::default(),
             last_sample: None,
@@ -648,6 +660,52 @@ mod tests {
         let (t, w) = c.extend(10);
         assert!(w && t == Instant::from_micros(u32::MAX as i64 + 11));
         assert_eq!(c.wraps, 1);
+    }
+
+    #[test]
+    fn one_filter_type_gives_the_same_results_as_its_run_time_choice() {
+        use crate::fusion::{FusionParams, Mahony, MahonyParams, RestParams};
+        let mut any = stabilizer();
+        let cfg = StabilizerConfig {
+            gyro_range: GyroRange::Dps250,
+            accel_range: AccelRange::G4,
+            frame_period_us: FRAME_US,
+            ..StabilizerConfig::default()
+        };
+        // What AnyFilter::new(Mahony, rest_bias = true) builds, as its own type.
+        let params = FusionParams {
+            rest: Some(RestParams::default()),
+            ..FusionParams::default()
+        };
+        let mahony = Mahony::new(params, MahonyParams::default().into());
+        let mut one: Stabilizer<128, 8, Mahony> =
+            Stabilizer::with_filter(cfg, camera(), mahony).unwrap();
+        let mut frames = 0;
+        for k in 0..300u32 {
+            let t = 1_000_000 + k * PERIOD_US;
+            // Turning at a varying rate, so that the orientations differ frame to frame.
+            let r = RawReading {
+                gyro: [(k % 50) as i16 * 20, 131, -((k % 30) as i16) * 10],
+                ..reading(t)
+            };
+            any.push_imu(ImuInput::Sample(r));
+            one.push_imu(ImuInput::Sample(r));
+            if k % 33 == 5 {
+                any.frame_start(t);
+                one.frame_start(t);
+            }
+            assert_eq!(any.orientation().to_bits(), one.orientation().to_bits());
+            let a = any
+                .service(t)
+                .map(|f| (f.source, f.table.strips()[3].rotation));
+            let b = one
+                .service(t)
+                .map(|f| (f.source, f.table.strips()[3].rotation));
+            assert_eq!(a, b, "sample {k}");
+            frames += usize::from(a.is_some());
+        }
+        assert!(frames >= 8, "{frames}");
+        assert_ne!(any.orientation(), Quat::IDENTITY);
     }
 
     #[test]

@@ -27,6 +27,7 @@
 pub mod bench;
 pub mod board;
 pub mod demo;
+pub mod frame_loop;
 #[cfg(test)]
 mod qemu_check;
 pub mod replay;

@@ -6,14 +6,16 @@
 //! One main loop, no interrupt handlers: our code may not use `unsafe`, which unmasking
 //! an NVIC line needs, and nothing here needs one —
 //! - the IMU buffers its samples in its FIFO with their own timestamps, and its INT1
-//!   edge (EXTI4) is a pending flag the loop checks; the loop (the "interrupt" side,
-//!   `ImuLink::on_data_ready`) then reads the FIFO into the spsc queue;
+//!   edge (EXTI4) is a pending flag the loop checks; the loop then reads the FIFO into
+//!   the spsc queue (`ImuLink::on_data_ready`, the producer side);
 //! - VSYNC is latched in hardware by TIM2's input capture (the µs counter at the edge),
 //!   so the stamp carries no software latency; the loop moves it into the VSYNC queue;
 //! - the Stabilizer (consumer side) drains both queues and, when a frame's table is
 //!   ready (or its fallback is due), it is streamed out row by row; the IMU and VSYNC
-//!   are serviced between the chunks of a table, so a table in flight delays them by
-//!   one chunk (64 B, 0.3 ms at 2 Mbaud) at most.
+//!   are serviced between the chunks of a table.
+//!
+//! The loop itself is `gyrowarp_firmware::frame_loop` (host-tested); this file wires the
+//! peripherals to its `Hardware` trait.
 #![no_std]
 #![no_main]
 
@@ -21,19 +23,21 @@ use defmt_rtt as _;
 use panic_probe as _;
 
 use gyrowarp_core::camera::{Camera, CameraConfig};
+use gyrowarp_core::fusion::{FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge};
-use gyrowarp_core::pipeline::fifo_in::FIFO_BUF;
 use gyrowarp_core::pipeline::{
-    start_imu, stream_gwmt, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
+    start_imu, FifoRead, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
 };
 use gyrowarp_firmware::board::current as board;
+use gyrowarp_firmware::frame_loop::{FrameLoop, Hardware};
 use heapless::spsc::Queue;
 
 use embedded_hal_bus::spi::ExclusiveDevice;
-use stm32f4xx_hal::gpio::{Edge, ExtiPin, PinState};
+use stm32f4xx_hal::gpio::{Edge, ExtiPin, Input, PinState, PC4};
 use stm32f4xx_hal::pac;
 use stm32f4xx_hal::prelude::*;
 use stm32f4xx_hal::rcc::Config as RccConfig;
+use stm32f4xx_hal::serial::Tx;
 use stm32f4xx_hal::spi::{Mode, Phase, Polarity};
 use stm32f4xx_hal::timer::Timer;
 use stm32f4xx_hal::watchdog::IndependentWatchdog;
@@ -45,9 +49,6 @@ const TIMELINE: usize = 64;
 const STRIPS: usize = 16;
 /// Mesh cell of the GWMT tables, px.
 const MESH_CELL: u16 = 64;
-/// The FIFO is read at least this often even without an INT1 edge, µs (a missed edge
-/// must not stall the IMU).
-const POLL_US: u32 = 5_000;
 /// A defmt status line every this many frames.
 const STATUS_EVERY: u32 = 300;
 
@@ -91,10 +92,9 @@ fn main() -> ! {
         .modify(|_, w| w.cc2p().clear_bit().cc2np().clear_bit().cc2e().set_bit());
     tim2.egr().write(|w| w.ug().set_bit()); // load the prescaler
     tim2.cr1().modify(|_, w| w.cen().set_bit());
-    let now_us = || tim2.cnt().read().bits();
 
     // Warp tables out: USART1 TX on PA9.
-    let Ok(mut tx) = dp.USART1.tx(gpioa.pa9, board::TABLE_BAUD.bps(), &mut rcc) else {
+    let Ok(tx) = dp.USART1.tx(gpioa.pa9, board::TABLE_BAUD.bps(), &mut rcc) else {
         defmt::panic!("USART1 refused {} baud", board::TABLE_BAUD);
     };
 
@@ -124,7 +124,7 @@ fn main() -> ! {
         fsync: None::<FsyncEdge>,
         ..ImuConfig::default()
     };
-    let mut imu = start_imu(spi, imu_config, &mut delay, link.faults_mut()).ok();
+    let imu = start_imu(spi, imu_config, &mut delay, link.faults_mut()).ok();
     if imu.is_some() {
         defmt::info!("ICM-42688-P ready: {}", imu_config);
     }
@@ -148,17 +148,34 @@ fn main() -> ! {
     };
     // The Stabilizer keeps its copy; this one describes the tables' grid.
     let out_camera = camera;
-    let Some(mut stabilizer) = Stabilizer::<TIMELINE, STRIPS>::new(cfg, camera) else {
+    // Mahony with the rest-bias estimator, as its own type: only its code is linked
+    // (the run-time choice AnyFilter would link all four filters).
+    let params = FusionParams {
+        rest: Some(RestParams::default()),
+        ..FusionParams::default()
+    };
+    let mahony = Mahony::new(params, MahonyParams::default().into());
+    let Some(mut stabilizer) =
+        Stabilizer::<TIMELINE, STRIPS, Mahony>::with_filter(cfg, camera, mahony)
+    else {
         defmt::panic!("strip count does not fit the camera");
     };
 
     let mut imu_queue: Queue<ImuInput, 64> = Queue::new();
     let mut vsync_queue: Queue<u32, 4> = Queue::new();
-    let (mut imu_tx, mut imu_rx) = imu_queue.split();
-    let (mut vsync_tx, mut vsync_rx) = vsync_queue.split();
-    let mut buf = [0u8; FIFO_BUF];
-    let mut last_read = now_us();
-    let mut sent = 0u32;
+    let mut lp = FrameLoop::new(
+        link,
+        imu_queue.split(),
+        vsync_queue.split(),
+        out_camera,
+        MESH_CELL,
+    );
+    let mut hw = Board {
+        tim2,
+        int1,
+        imu,
+        tx,
+    };
     defmt::info!(
         "gyrowarp on {}: {} x {} px, {} strips, GWMT {}-px cells on USART1",
         board::NAME,
@@ -167,64 +184,21 @@ fn main() -> ! {
         STRIPS,
         MESH_CELL
     );
-
-    // The producer side: VSYNC captures and IMU reads into the queues.
-    let mut produce = |link: &mut ImuLink,
-                       imu_tx: &mut heapless::spsc::Producer<'_, ImuInput>,
-                       vsync_tx: &mut heapless::spsc::Producer<'_, u32>| {
-        let sr = tim2.sr().read();
-        if sr.cc2if().bit_is_set() {
-            // Reading CCR2 clears CC2IF; CC2OF means a VSYNC was overwritten unread.
-            let t = tim2.ccr2().read().bits();
-            if sr.cc2of().bit_is_set() {
-                tim2.sr().modify(|_, w| w.cc2of().clear_bit());
-                defmt::warn!("VSYNC capture overrun");
-            }
-            if vsync_tx.enqueue(t).is_err() {
-                defmt::warn!("VSYNC queue full");
-            }
-        }
-        let now = now_us();
-        let due = now.wrapping_sub(last_read) >= POLL_US;
-        if int1.check_interrupt() || due {
-            int1.clear_interrupt_pending_bit();
-            if let Some(imu) = imu.as_mut() {
-                link.on_data_ready(imu, now, &mut buf, imu_tx, None);
-            }
-            last_read = now;
-        }
-    };
-
+    let mut sent = 0u32;
     loop {
         watchdog.feed();
-        produce(&mut link, &mut imu_tx, &mut vsync_tx);
-        stabilizer.drain(&mut imu_rx, &mut vsync_rx);
-        let Some(frame) = stabilizer.service(now_us()) else {
+        let Some(frame) = lp.step(&mut hw, &mut stabilizer) else {
             continue;
         };
-        let (n, t, source) = (frame.frame, frame.t_frame, frame.source);
-        let result = stream_gwmt(
-            &out_camera,
-            frame.table,
-            n,
-            t,
-            MESH_CELL,
-            |bytes: &[u8]| {
-                produce(&mut link, &mut imu_tx, &mut vsync_tx);
-                tx.bwrite_all(bytes).map_err(|_| ())
-            },
-        );
-        match result {
-            Ok(crc) if source != WarpSource::Fresh => {
-                defmt::warn!(
-                    "frame {}: fallback {} sent (crc {=u32:#010x})",
-                    n,
-                    source,
-                    crc
-                )
-            }
-            Ok(crc) => defmt::trace!("frame {} sent (crc {=u32:#010x})", n, crc),
-            Err(e) => defmt::error!("frame {}: table not sent: {}", n, e),
+        match frame.result {
+            Ok(crc) if frame.source != WarpSource::Fresh => defmt::warn!(
+                "frame {}: fallback {} sent (crc {=u32:#010x})",
+                frame.frame,
+                frame.source,
+                crc
+            ),
+            Ok(crc) => defmt::trace!("frame {} sent (crc {=u32:#010x})", frame.frame, crc),
+            Err(e) => defmt::error!("frame {}: table not sent: {}", frame.frame, e),
         }
         sent = sent.wrapping_add(1);
         if sent.is_multiple_of(STATUS_EVERY) {
@@ -232,8 +206,60 @@ fn main() -> ! {
                 "{} frames; faults {}; link {}",
                 sent,
                 stabilizer.faults(),
-                link.faults()
+                lp.link().faults()
             );
         }
+    }
+}
+
+/// The peripherals the main loop uses ([`Hardware`]).
+struct Board<IMU> {
+    /// The µs timer; channel 2 captures VSYNC.
+    tim2: pac::TIM2,
+    /// The IMU's INT1 (EXTI4 edge flag).
+    int1: PC4<Input>,
+    /// The IMU, if it started.
+    imu: Option<IMU>,
+    /// The table link.
+    tx: Tx<pac::USART1>,
+}
+
+impl<IMU: FifoRead> Hardware for Board<IMU> {
+    type Imu = IMU;
+    type TxError = stm32f4xx_hal::serial::Error;
+
+    fn now_us(&self) -> u32 {
+        self.tim2.cnt().read().bits()
+    }
+
+    fn take_vsync(&mut self) -> Option<u32> {
+        let sr = self.tim2.sr().read();
+        if !sr.cc2if().bit_is_set() {
+            return None;
+        }
+        // Reading CCR2 clears CC2IF; CC2OF means a VSYNC was overwritten unread (the
+        // Stabilizer then counts a missing VSYNC from the interval).
+        let t = self.tim2.ccr2().read().bits();
+        if sr.cc2of().bit_is_set() {
+            self.tim2.sr().modify(|_, w| w.cc2of().clear_bit());
+            defmt::warn!("VSYNC capture overrun");
+        }
+        Some(t)
+    }
+
+    fn take_imu_int(&mut self) -> bool {
+        let fired = self.int1.check_interrupt();
+        if fired {
+            self.int1.clear_interrupt_pending_bit();
+        }
+        fired
+    }
+
+    fn imu(&mut self) -> Option<&mut IMU> {
+        self.imu.as_mut()
+    }
+
+    fn send(&mut self, bytes: &[u8]) -> Result<(), Self::TxError> {
+        self.tx.bwrite_all(bytes)
     }
 }
