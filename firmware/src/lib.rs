@@ -1,6 +1,6 @@
 //! gyrowarp on Cortex-M.
 //!
-//! The firmware is three layers, and only the last one knows about hardware:
+//! The firmware is these layers, and only the last one knows about hardware:
 //!
 //! - [`synthetic`] — a deterministic IMU stream in integers: the raw i16 counts that an
 //!   IMU would deliver during a rest phase followed by a coning motion, with gravity,
@@ -11,10 +11,17 @@
 //!   → `scaled()` → [`Calibration::apply`](gyrowarp_core::imu::Calibration::apply) → the
 //!   three orientation filters through [`AnyFilter`](gyrowarp_core::fusion::AnyFilter);
 //!   it measures each filter's tilt error against the truth and reports every N samples.
+//! - [`replay`] — a recorded log (`replay/hover/`, embedded by build.rs) through the
+//!   whole pipeline: queues → Stabilizer → strips → streamed GWMT table, printed as
+//!   integers (its QEMU output is compared with the host's).
+//! - [`frame_loop`] — the flight controller's main loop over a
+//!   [`Hardware`](frame_loop::Hardware) trait: VSYNC and IMU into the queues, the
+//!   Stabilizer, each frame's table streamed out.
 //! - [`board`] and `src/bin/` — one file per board (memory map in `boards/<board>/memory.x`,
-//!   later its pin map) and the binaries: `fusion-demo` logs with defmt over RTT and
-//!   loops forever, `fusion-demo-qemu` prints over semihosting, checks its own result and
-//!   exits, so QEMU and CI can run it.
+//!   for a real board its pin map) and the binaries: `speedybee-f405` (the flight
+//!   controller), `fusion-demo` logs with defmt over RTT and loops forever,
+//!   `fusion-demo-qemu` and `replay-qemu` print over semihosting, check their own result
+//!   and exit, so QEMU and CI can run them.
 //!
 //! The library has no hardware dependency and is unit-tested on the host:
 //! `cargo test -p gyrowarp-firmware --lib` from the repository root.
