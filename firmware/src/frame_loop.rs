@@ -2,41 +2,40 @@
 //! on the host in tests (the board binary implements the trait with its peripherals).
 //!
 //! ```text
+//! EXTI4 (INT1) handler: ImuIrq::on_interrupt ─▶ IMU queue         (crate::imu_irq)
 //! step(): produce ─▶ Stabilizer::drain ─▶ Stabilizer::service(now) ─▶ stream_gwmt ─▶ send
 //!   produce: VSYNC capture ─▶ VSYNC queue
-//!            INT1 flag (or POLL_US elapsed) ─▶ ImuLink::on_data_ready ─▶ IMU queue
+//!            handler silent for POLL_US ─▶ pend it (the fallback for a lost INT1 pulse)
 //! ```
 //!
-//! A table goes out in chunks (a few dozen bytes each, see [`stream_gwmt`]) and the
-//! producer side runs again before every chunk: a table in flight delays a VSYNC or an
-//! IMU read by one chunk's transmission at most, never by the whole table.
+//! The IMU is read by its interrupt handler, which preempts the loop wherever it is —
+//! while a table goes out too. A table goes out in chunks (a few dozen bytes each, see
+//! [`stream_gwmt`]) and the producer side runs again before every chunk: a table in
+//! flight delays a VSYNC or the fallback by one chunk's transmission at most, never by
+//! the whole table.
 
 use gyrowarp_core::camera::Camera;
 use gyrowarp_core::fusion::OrientationFilter;
-use gyrowarp_core::pipeline::fifo_in::FIFO_BUF;
-use gyrowarp_core::pipeline::{
-    stream_gwmt, FifoRead, ImuInput, ImuLink, Stabilizer, StreamError, WarpSource,
-};
+use gyrowarp_core::pipeline::{stream_gwmt, ImuInput, Stabilizer, StreamError, WarpSource};
 use heapless::spsc::{Consumer, Producer};
 
-/// The IMU is read at least this often even without an INT1 edge, µs (a missed edge
-/// must not stall the IMU).
-pub const POLL_US: u32 = 5_000;
+use crate::imu_irq::read_due;
 
 /// What the loop needs from the board.
 pub trait Hardware {
-    /// The IMU driver (Ready).
-    type Imu: FifoRead;
     /// The table link's error.
     type TxError;
     /// The free-running 32-bit µs timer.
     fn now_us(&self) -> u32;
     /// The timer value latched by the last VSYNC edge, once per edge.
     fn take_vsync(&mut self) -> Option<u32>;
-    /// Whether INT1 fired since the last call (clears the flag).
-    fn take_imu_int(&mut self) -> bool;
-    /// The IMU, if it started.
-    fn imu(&mut self) -> Option<&mut Self::Imu>;
+    /// The timer reading at the IMU handler's last run ([`ImuIrq::last_read`]), `None`
+    /// before the first.
+    ///
+    /// [`ImuIrq::last_read`]: crate::imu_irq::ImuIrq::last_read
+    fn imu_last_read(&self) -> Option<u32>;
+    /// Makes the IMU handler run as if INT1 had fired (pends its interrupt).
+    fn pend_imu(&mut self);
     /// Sends bytes of a table to the warper.
     fn send(&mut self, bytes: &[u8]) -> Result<(), Self::TxError>;
 }
@@ -52,12 +51,9 @@ pub struct Sent {
     pub result: Result<u32, StreamError<()>>,
 }
 
-/// The loop's state: the IMU link, both queues, the FIFO buffer and the table grid.
+/// The loop's state: the consumer of the IMU queue (its producer is the IMU handler's,
+/// [`ImuIrq`](crate::imu_irq::ImuIrq)), the VSYNC queue and the table grid.
 pub struct FrameLoop<'q> {
-    link: ImuLink,
-    buf: [u8; FIFO_BUF],
-    last_read: Option<u32>,
-    imu_tx: Producer<'q, ImuInput>,
     imu_rx: Consumer<'q, ImuInput>,
     vsync_tx: Producer<'q, u32>,
     vsync_rx: Consumer<'q, u32>,
@@ -66,19 +62,15 @@ pub struct FrameLoop<'q> {
 }
 
 impl<'q> FrameLoop<'q> {
-    /// A loop over the split queues, sending tables of `cell`-px cells for `camera`.
+    /// A loop over the IMU queue's consumer and the split VSYNC queue, sending tables of
+    /// `cell`-px cells for `camera`.
     pub fn new(
-        link: ImuLink,
-        (imu_tx, imu_rx): (Producer<'q, ImuInput>, Consumer<'q, ImuInput>),
+        imu_rx: Consumer<'q, ImuInput>,
         (vsync_tx, vsync_rx): (Producer<'q, u32>, Consumer<'q, u32>),
         camera: Camera,
         cell: u16,
     ) -> Self {
         Self {
-            link,
-            buf: [0; FIFO_BUF],
-            last_read: None,
-            imu_tx,
             imu_rx,
             vsync_tx,
             vsync_rx,
@@ -87,29 +79,16 @@ impl<'q> FrameLoop<'q> {
         }
     }
 
-    /// The IMU link (its fault counters).
-    pub fn link(&self) -> &ImuLink {
-        &self.link
-    }
-
     /// One pass: produce, drain, and send the frame that finished, if any.
     pub fn step<H: Hardware, F: OrientationFilter, const T: usize, const S: usize>(
         &mut self,
         hw: &mut H,
         stabilizer: &mut Stabilizer<T, S, F>,
     ) -> Option<Sent> {
-        produce(
-            hw,
-            &mut self.link,
-            &mut self.buf,
-            &mut self.last_read,
-            &mut self.imu_tx,
-            &mut self.vsync_tx,
-        );
+        produce(hw, &mut self.vsync_tx);
         stabilizer.drain(&mut self.imu_rx, &mut self.vsync_rx);
         let frame = stabilizer.service(hw.now_us())?;
-        let (link, buf, last_read) = (&mut self.link, &mut self.buf, &mut self.last_read);
-        let (imu_tx, vsync_tx) = (&mut self.imu_tx, &mut self.vsync_tx);
+        let vsync_tx = &mut self.vsync_tx;
         let result = stream_gwmt(
             &self.camera,
             frame.table,
@@ -117,7 +96,7 @@ impl<'q> FrameLoop<'q> {
             frame.t_frame,
             self.cell,
             |bytes: &[u8]| {
-                produce(hw, link, buf, last_read, imu_tx, vsync_tx);
+                produce(hw, vsync_tx);
                 hw.send(bytes).map_err(|_| ())
             },
         );
@@ -129,89 +108,66 @@ impl<'q> FrameLoop<'q> {
     }
 }
 
-/// The producer side: the VSYNC capture into its queue, the IMU FIFO into the other
-/// when INT1 fired or [`POLL_US`] has passed since the last read.
-fn produce<H: Hardware>(
-    hw: &mut H,
-    link: &mut ImuLink,
-    buf: &mut [u8],
-    last_read: &mut Option<u32>,
-    imu_tx: &mut Producer<'_, ImuInput>,
-    vsync_tx: &mut Producer<'_, u32>,
-) {
+/// The producer side left to the loop: the VSYNC capture into its queue, and the IMU
+/// handler pended when it has not run for [`POLL_US`](crate::imu_irq::POLL_US).
+fn produce<H: Hardware>(hw: &mut H, vsync_tx: &mut Producer<'_, u32>) {
     if let Some(t) = hw.take_vsync() {
         // A full VSYNC queue drops this edge; the Stabilizer counts it as missing.
         let _ = vsync_tx.enqueue(t);
     }
+    // `now` first: a handler run between the two readings then looks recent.
     let now = hw.now_us();
-    let due = last_read.is_none_or(|t| now.wrapping_sub(t) >= POLL_US);
-    if hw.take_imu_int() || due {
-        if let Some(imu) = hw.imu() {
-            link.on_data_ready(imu, now, buf, imu_tx, None);
-        }
-        *last_read = Some(now);
+    if read_due(hw.imu_last_read(), now) {
+        hw.pend_imu();
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use core::cell::Cell;
+    use crate::fake_imu::FakeImu;
+    use crate::imu_irq::{ImuIrq, POLL_US};
     use gyrowarp_core::camera::CameraConfig;
-    use gyrowarp_core::imu::drivers::{Error, FifoSample};
-    use gyrowarp_core::imu::{AccelRange, GyroRange, RawSample};
-    use gyrowarp_core::pipeline::StabilizerConfig;
-    use gyrowarp_core::time::Instant;
+    use gyrowarp_core::imu::{AccelRange, GyroRange};
+    use gyrowarp_core::pipeline::{ImuLink, StabilizerConfig};
     use gyrowarp_core::warp::wire::{Packet, Repr};
     use heapless::spsc::Queue;
+    use std::cell::Cell;
+    use std::rc::Rc;
 
-    /// A 1 kHz IMU turning slowly about camera z, delivering what accumulated since the
-    /// last read (its FIFO clock is the simulated time itself).
-    struct FakeImu {
-        next_us: i64,
-        now: i64,
+    /// Simulated time advances 100 µs per timer read and 5 µs per byte sent; VSYNC every
+    /// 33 333 µs; INT1 pulses every 8 ms (a watermark of 8 samples) unless `int1` is off,
+    /// and the "interrupt" (the handler's state, [`ImuIrq`]) runs at once on a pulse or
+    /// a pend, between any two board calls. Every byte sent is kept.
+    struct FakeBoard<'q> {
+        now: Rc<Cell<u32>>,
+        next_vsync: u32,
+        irq: ImuIrq<'q, FakeImu>,
+        int1: bool,
+        next_int1: u32,
+        out: Vec<u8>,
+        sending: bool,
+        runs_while_sending: u32,
+        pends: u32,
     }
 
-    impl FifoRead for FakeImu {
-        type BusError = ();
-        fn read_fifo(
-            &mut self,
-            _: &mut [u8],
-            sink: &mut dyn FnMut(FifoSample),
-        ) -> Result<usize, Error<()>> {
-            let mut n = 0;
-            while self.next_us <= self.now && n < 32 {
-                sink(FifoSample {
-                    raw: RawSample {
-                        t: Instant::from_micros(self.next_us),
-                        gyro: [0, 0, 131], // 1 °/s at ±250 °/s
-                        accel: [0, -8192, 0],
-                        gyro_range: GyroRange::Dps250,
-                        accel_range: AccelRange::G4,
-                    },
-                    fsync: None,
-                });
-                self.next_us += 1000;
-                n += 1;
+    impl FakeBoard<'_> {
+        /// The EXTI4 handler, if INT1 pulsed since the last look.
+        fn interrupts(&mut self) {
+            let now = self.now.get();
+            if self.int1 && now >= self.next_int1 {
+                self.next_int1 = now + 8_000;
+                self.handler();
             }
-            Ok(n)
+        }
+
+        fn handler(&mut self) {
+            self.runs_while_sending += u32::from(self.sending);
+            self.irq.on_interrupt(self.now.get());
         }
     }
 
-    /// Simulated time advances 100 µs per timer read and 5 µs per byte sent; VSYNC every
-    /// 33 333 µs; every byte sent is kept, and the IMU reads made while a table was in
-    /// flight are counted.
-    struct FakeBoard {
-        now: Cell<u32>,
-        next_vsync: u32,
-        imu: Option<FakeImu>,
-        out: Vec<u8>,
-        sending: bool,
-        reads_while_sending: u32,
-    }
-
-    impl Hardware for FakeBoard {
-        type Imu = FakeImu;
+    impl Hardware for FakeBoard<'_> {
         type TxError = ();
         fn now_us(&self) -> u32 {
             let t = self.now.get().wrapping_add(100);
@@ -219,6 +175,7 @@ mod tests {
             t
         }
         fn take_vsync(&mut self) -> Option<u32> {
+            self.interrupts();
             let now = self.now.get();
             (now >= self.next_vsync).then(|| {
                 let v = self.next_vsync;
@@ -226,26 +183,30 @@ mod tests {
                 v
             })
         }
-        fn take_imu_int(&mut self) -> bool {
-            // INT1 on a watermark of 8 samples.
-            let now = self.now.get() as i64;
-            self.imu.as_ref().is_some_and(|i| i.next_us + 7_000 <= now)
+        fn imu_last_read(&self) -> Option<u32> {
+            self.irq.last_read()
         }
-        fn imu(&mut self) -> Option<&mut FakeImu> {
-            let now = self.now.get() as i64;
-            let sending = self.sending;
-            let imu = self.imu.as_mut()?;
-            imu.now = now;
-            self.reads_while_sending += u32::from(sending);
-            Some(imu)
+        fn pend_imu(&mut self) {
+            self.pends += 1;
+            self.handler();
         }
         fn send(&mut self, bytes: &[u8]) -> Result<(), ()> {
             // 2 Mbaud, 10 bits a byte: 5 µs per byte on the wire.
             self.sending = true;
             self.now.set(self.now.get() + 5 * bytes.len() as u32);
             self.out.extend_from_slice(bytes);
+            self.interrupts();
             Ok(())
         }
+    }
+
+    /// What a run left: the frames sent, the bytes on the wire, the handler's runs while
+    /// a table went out, and the fallback pends.
+    struct Run {
+        sent: Vec<Sent>,
+        out: Vec<u8>,
+        runs_while_sending: u32,
+        pends: u32,
     }
 
     fn camera() -> Camera {
@@ -254,11 +215,15 @@ mod tests {
         Camera::new(&c).unwrap()
     }
 
-    /// Runs the loop for `us` of simulated time; returns the frames sent and the board.
-    fn run(imu: Option<FakeImu>, us: u32) -> (Vec<Sent>, FakeBoard) {
+    /// Runs the loop for `us` of simulated time, with an IMU or without, with INT1
+    /// pulses or with every one lost.
+    fn run(with_imu: bool, int1: bool, us: u32) -> Run {
+        let clock = Rc::new(Cell::new(0));
+        let imu = with_imu.then(|| FakeImu::new(clock.clone()));
         let mut iq: Queue<ImuInput, 64> = Queue::new();
         let mut vq: Queue<u32, 4> = Queue::new();
-        let mut lp = FrameLoop::new(ImuLink::new(), iq.split(), vq.split(), camera(), 32);
+        let (imu_tx, imu_rx) = iq.split();
+        let mut lp = FrameLoop::new(imu_rx, vq.split(), camera(), 32);
         let cfg = StabilizerConfig {
             gyro_range: GyroRange::Dps250,
             accel_range: AccelRange::G4,
@@ -266,20 +231,31 @@ mod tests {
         };
         let mut s: Stabilizer<64, 4> = Stabilizer::new(cfg, camera()).unwrap();
         let mut hw = FakeBoard {
-            now: Cell::new(0),
+            now: clock,
             next_vsync: 50_000,
-            imu,
+            irq: ImuIrq::new(imu, ImuLink::new(), imu_tx),
+            int1,
+            next_int1: 8_000,
             out: Vec::new(),
             sending: false,
-            reads_while_sending: 0,
+            runs_while_sending: 0,
+            pends: 0,
         };
         let mut sent = Vec::new();
         while hw.now.get() < us {
             hw.sending = false;
             sent.extend(lp.step(&mut hw, &mut s));
         }
-        assert_eq!(*lp.link().faults(), Default::default());
-        (sent, hw)
+        assert_eq!(*hw.irq.link().faults(), Default::default());
+        if with_imu {
+            assert_eq!(s.faults().imu_stalls, 0, "{:?}", s.faults());
+        }
+        Run {
+            sent,
+            out: hw.out,
+            runs_while_sending: hw.runs_while_sending,
+            pends: hw.pends,
+        }
     }
 
     /// A parsed table: its header and every vertex (source, valid).
@@ -301,20 +277,25 @@ mod tests {
 
     #[test]
     fn every_frame_sends_a_valid_table_and_the_imu_is_read_while_it_goes_out() {
-        let (sent, hw) = run(Some(FakeImu { next_us: 0, now: 0 }), 400_000);
+        let Run {
+            sent,
+            out,
+            runs_while_sending,
+            ..
+        } = run(true, true, 400_000);
         // VSYNCs at 50 ms + k·33.3 ms up to 400 ms: 11, all but possibly the last sent.
         assert!(sent.len() >= 10, "{sent:?}");
         for (k, s) in sent.iter().enumerate() {
             assert_eq!(s.frame, k as u32);
             assert_eq!(s.source, WarpSource::Fresh, "{s:?}");
         }
-        let t = tables(&hw.out);
+        let t = tables(&out);
         assert_eq!(t.len(), sent.len());
         for ((r, _), s) in t.iter().zip(&sent) {
             assert_eq!(r.frame, s.frame);
             assert_eq!(r.t_first.nanos(), (50_000 + 33_333 * s.frame as i64) * 1000);
         }
-        assert!(hw.reads_while_sending > 0);
+        assert!(runs_while_sending > 0);
     }
 
     #[test]
@@ -322,10 +303,10 @@ mod tests {
         // The start-up failed (e.g. a wrong WHO_AM_I): no samples, the stall timeout
         // answers every frame with the identity, and the wire carries exactly that —
         // every vertex's source is its own output pixel.
-        let (sent, hw) = run(None, 200_000);
+        let Run { sent, out, .. } = run(false, true, 200_000);
         assert!(sent.len() >= 4, "{sent:?}");
         assert!(sent.iter().all(|s| s.source == WarpSource::Identity));
-        for (r, v) in tables(&hw.out) {
+        for (r, v) in tables(&out) {
             for (i, (src, _)) in v.iter().enumerate() {
                 let (col, row) = (i % r.grid.cols as usize, i / r.grid.cols as usize);
                 let want = [(col as i32 * 32) << 16, (row as i32 * 32) << 16];
@@ -335,5 +316,18 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn with_every_int1_pulse_lost_the_fallback_reads_the_imu_and_frames_stay_fresh() {
+        let Run { sent, pends, .. } = run(true, false, 400_000);
+        assert!(sent.len() >= 10, "{sent:?}");
+        assert!(
+            sent.iter().all(|s| s.source == WarpSource::Fresh),
+            "{sent:?}"
+        );
+        // One pend per POLL_US, give or take a loop pass.
+        let want = 400_000 / POLL_US;
+        assert!(pends >= want - 1 && pends <= want + 1, "{pends} pends");
     }
 }

@@ -15,8 +15,9 @@
 //!   whole pipeline: queues → Stabilizer → strips → streamed GWMT table, printed as
 //!   integers (its QEMU output is compared with the host's).
 //! - [`frame_loop`] — the flight controller's main loop over a
-//!   [`Hardware`](frame_loop::Hardware) trait: VSYNC and IMU into the queues, the
-//!   Stabilizer, each frame's table streamed out.
+//!   [`Hardware`](frame_loop::Hardware) trait: VSYNC into its queue, the IMU queue's
+//!   consumer, the Stabilizer, each frame's table streamed out; and [`imu_irq`], the IMU
+//!   interrupt's state and body (FIFO → stamped samples → the queue's producer).
 //! - [`board`] and `src/bin/` — one file per board (memory map in `boards/<board>/memory.x`,
 //!   for a real board its pin map) and the binaries: `speedybee-f405` (the flight
 //!   controller), `fusion-demo` logs with defmt over RTT and loops forever,
@@ -34,7 +35,10 @@
 pub mod bench;
 pub mod board;
 pub mod demo;
+#[cfg(test)]
+mod fake_imu;
 pub mod frame_loop;
+pub mod imu_irq;
 #[cfg(test)]
 mod qemu_check;
 pub mod replay;

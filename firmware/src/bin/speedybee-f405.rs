@@ -3,42 +3,55 @@
 //! captured by TIM2, one GWMT warp table per frame out over USART1, defmt over RTT, the
 //! independent watchdog.
 //!
-//! One main loop, no interrupt handlers: our code may not use `unsafe`, which unmasking
-//! an NVIC line needs, and nothing here needs one —
-//! - the IMU buffers its samples in its FIFO with their own timestamps, and its INT1
-//!   edge (EXTI4) is a pending flag the loop checks; the loop then reads the FIFO into
-//!   the spsc queue (`ImuLink::on_data_ready`, the producer side);
+//! The IMU is interrupt-driven, everything else runs in one main loop:
+//! - INT1 (FIFO watermark, PC4 = EXTI4) runs the `EXTI4` handler, which reads the FIFO
+//!   over SPI1 and pushes the stamped samples into the IMU spsc queue
+//!   (`gyrowarp_firmware::imu_irq::ImuIrq::on_interrupt`, the producer side); if the
+//!   handler has been silent for 5 ms the main loop pends it (a lost pulse);
 //! - VSYNC is latched in hardware by TIM2's input capture (the µs counter at the edge),
 //!   so the stamp carries no software latency; the loop moves it into the VSYNC queue;
 //! - the Stabilizer (consumer side) drains both queues and, when a frame's table is
-//!   ready (or its fallback is due), it is streamed out row by row; the IMU and VSYNC
-//!   are serviced between the chunks of a table.
+//!   ready (or its fallback is due), it is streamed out row by row, the handler
+//!   preempting it whenever INT1 fires.
 //!
-//! The loop itself is `gyrowarp_firmware::frame_loop` (host-tested); this file wires the
-//! peripherals to its `Hardware` trait.
+//! The handler and the loop share TIM2, the INT1 pin and the handler's state (driver,
+//! FIFO buffer, producer) through one critical-section `Mutex<RefCell<..>>`; the queue
+//! is a `'static` from `cortex_m::singleton!`. The one `unsafe` is the NVIC unmask of
+//! EXTI4 (see its SAFETY comment, and firmware/Cargo.toml for why not RTIC).
+//!
+//! The loop itself is `gyrowarp_firmware::frame_loop` (host-tested) and the handler's
+//! body `gyrowarp_firmware::imu_irq` (host-tested); this file wires the peripherals to
+//! them.
 #![no_std]
 #![no_main]
+// The crate's lints say `deny(unsafe_code)` (not forbid) for this one block: every
+// `unsafe` must be allowed by name and explained.
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 use defmt_rtt as _;
 use panic_probe as _;
 
 use gyrowarp_core::camera::{Camera, CameraConfig};
 use gyrowarp_core::fusion::{FusionParams, Mahony, MahonyParams, RestParams};
-use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge};
+use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge, Icm42688, Ready};
+use gyrowarp_core::imu::drivers::SpiInterface;
 use gyrowarp_core::pipeline::{
-    start_imu, FifoRead, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
+    start_imu, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
 };
 use gyrowarp_firmware::board::current as board;
 use gyrowarp_firmware::frame_loop::{FrameLoop, Hardware};
+use gyrowarp_firmware::imu_irq::ImuIrq;
 use heapless::spsc::Queue;
 
-use embedded_hal_bus::spi::ExclusiveDevice;
-use stm32f4xx_hal::gpio::{Edge, ExtiPin, Input, PinState, PC4};
-use stm32f4xx_hal::pac;
+use core::cell::RefCell;
+use critical_section::Mutex;
+use embedded_hal_bus::spi::{ExclusiveDevice, NoDelay};
+use stm32f4xx_hal::gpio::{Edge, ExtiPin, Input, Output, PinState, PA4, PC4};
+use stm32f4xx_hal::pac::{self, interrupt, Interrupt, NVIC};
 use stm32f4xx_hal::prelude::*;
 use stm32f4xx_hal::rcc::Config as RccConfig;
 use stm32f4xx_hal::serial::Tx;
-use stm32f4xx_hal::spi::{Mode, Phase, Polarity};
+use stm32f4xx_hal::spi::{Mode, Phase, Polarity, Spi};
 use stm32f4xx_hal::timer::Timer;
 use stm32f4xx_hal::watchdog::IndependentWatchdog;
 
@@ -51,6 +64,43 @@ const STRIPS: usize = 16;
 const MESH_CELL: u16 = 64;
 /// A defmt status line every this many frames.
 const STATUS_EVERY: u32 = 300;
+/// IMU queue capacity (one slot stays free): 63 samples, 63 ms at 1 kHz; the handler
+/// queues at most 32 (`fifo_in::BATCH`) per run.
+const IMU_QUEUE: usize = 64;
+/// The queue from the IMU handler to the main loop.
+type ImuQueue = Queue<ImuInput, IMU_QUEUE>;
+
+/// The ICM-42688-P driver, Ready, on SPI1 with a GPIO chip select.
+type Imu = Icm42688<SpiInterface<ExclusiveDevice<Spi<pac::SPI1>, PA4<Output>, NoDelay>>, Ready>;
+
+/// What the EXTI4 handler and the main loop share.
+struct Shared {
+    /// The µs timer (both stamp with it); channel 2 captures VSYNC (the loop's).
+    tim2: pac::TIM2,
+    /// The IMU's INT1 (its EXTI4 pending flag, cleared by the handler).
+    int1: PC4<Input>,
+    /// The handler's state: driver, FIFO buffer, the IMU queue's producer.
+    irq: ImuIrq<'static, Imu>,
+}
+
+/// Filled once by `main` before EXTI4 is unmasked; only ever borrowed inside
+/// `critical_section::with`. A reference to a `cortex_m::singleton!` rather than the
+/// value itself: `None` is then all zeros and the static stays in .bss (an
+/// `Option<Shared>` would put its 648 bytes in .data, i.e. in flash too).
+static SHARED: Mutex<RefCell<Option<&'static mut Shared>>> = Mutex::new(RefCell::new(None));
+
+/// INT1 (FIFO watermark), or a pend by the main loop: the FIFO into the IMU queue.
+#[interrupt]
+fn EXTI4() {
+    critical_section::with(|cs| {
+        if let Some(s) = SHARED.borrow_ref_mut(cs).as_deref_mut() {
+            // Cleared first: an edge during the read pends the handler again.
+            s.int1.clear_interrupt_pending_bit();
+            let now = s.tim2.cnt().read().bits();
+            s.irq.on_interrupt(now);
+        }
+    });
+}
 
 #[cortex_m_rt::entry]
 fn main() -> ! {
@@ -124,7 +174,7 @@ fn main() -> ! {
         fsync: None::<FsyncEdge>,
         ..ImuConfig::default()
     };
-    let imu = start_imu(spi, imu_config, &mut delay, link.faults_mut()).ok();
+    let imu: Option<Imu> = start_imu(spi, imu_config, &mut delay, link.faults_mut()).ok();
     if imu.is_some() {
         defmt::info!("ICM-42688-P ready: {}", imu_config);
     }
@@ -161,21 +211,37 @@ fn main() -> ! {
         defmt::panic!("strip count does not fit the camera");
     };
 
-    let mut imu_queue: Queue<ImuInput, 64> = Queue::new();
+    // The IMU queue: 'static, its producer moves into the handler's state.
+    let Some(imu_queue) = cortex_m::singleton!(: ImuQueue = Queue::new()) else {
+        defmt::panic!("IMU queue taken twice");
+    };
+    let (imu_tx, imu_rx) = imu_queue.split();
     let mut vsync_queue: Queue<u32, 4> = Queue::new();
-    let mut lp = FrameLoop::new(
-        link,
-        imu_queue.split(),
-        vsync_queue.split(),
-        out_camera,
-        MESH_CELL,
-    );
-    let mut hw = Board {
+    let mut lp = FrameLoop::new(imu_rx, vsync_queue.split(), out_camera, MESH_CELL);
+    let shared = Shared {
         tim2,
         int1,
-        imu,
-        tx,
+        irq: ImuIrq::new(imu, link, imu_tx),
     };
+    let Some(shared) = cortex_m::singleton!(: Shared = shared) else {
+        defmt::panic!("shared state taken twice");
+    };
+    critical_section::with(|cs| SHARED.borrow_ref_mut(cs).replace(shared));
+    // SAFETY: `NVIC::unmask` is unsafe because unmasking can break a critical section
+    // that relies on this line being masked. There is none: the critical sections in
+    // this program, ours and the libraries' (`critical_section::with` through cortex-m's
+    // single-core implementation, `cortex_m::interrupt::free`), mask every interrupt
+    // through PRIMASK, and nothing masks an NVIC line to guard data. The `EXTI4` handler
+    // exists (above: the vector is not the default handler), and everything it touches
+    // (TIM2, INT1, driver, buffer, producer) is in `SHARED`, filled just above and only
+    // borrowed inside `critical_section::with`, so the handler and the loop never hold
+    // it at the same time. The queue's producer (the handler's) and consumer (the
+    // loop's) are the two halves of one spsc split, each used by one side only.
+    #[allow(unsafe_code)]
+    unsafe {
+        NVIC::unmask(Interrupt::EXTI4);
+    }
+    let mut hw = Board { tx };
     defmt::info!(
         "gyrowarp on {}: {} x {} px, {} strips, GWMT {}-px cells on USART1",
         board::NAME,
@@ -202,61 +268,66 @@ fn main() -> ! {
         }
         sent = sent.wrapping_add(1);
         if sent.is_multiple_of(STATUS_EVERY) {
+            let link = critical_section::with(|cs| {
+                SHARED
+                    .borrow_ref(cs)
+                    .as_deref()
+                    .map(|s| *s.irq.link().faults())
+            })
+            .unwrap_or_default();
             defmt::info!(
                 "{} frames; faults {}; link {}",
                 sent,
                 stabilizer.faults(),
-                lp.link().faults()
+                link
             );
         }
     }
 }
 
-/// The peripherals the main loop uses ([`Hardware`]).
-struct Board<IMU> {
-    /// The µs timer; channel 2 captures VSYNC.
-    tim2: pac::TIM2,
-    /// The IMU's INT1 (EXTI4 edge flag).
-    int1: PC4<Input>,
-    /// The IMU, if it started.
-    imu: Option<IMU>,
+/// What the main loop uses ([`Hardware`]): the table link, and TIM2 and the handler's
+/// run time through [`SHARED`].
+struct Board {
     /// The table link.
     tx: Tx<pac::USART1>,
 }
 
-impl<IMU: FifoRead> Hardware for Board<IMU> {
-    type Imu = IMU;
+/// Runs `f` on the shared state (always there once `main` has filled it).
+fn with_shared<R>(f: impl FnOnce(&mut Shared) -> R) -> Option<R> {
+    critical_section::with(|cs| SHARED.borrow_ref_mut(cs).as_deref_mut().map(f))
+}
+
+impl Hardware for Board {
     type TxError = stm32f4xx_hal::serial::Error;
 
     fn now_us(&self) -> u32 {
-        self.tim2.cnt().read().bits()
+        with_shared(|s| s.tim2.cnt().read().bits()).unwrap_or(0)
     }
 
     fn take_vsync(&mut self) -> Option<u32> {
-        let sr = self.tim2.sr().read();
-        if !sr.cc2if().bit_is_set() {
-            return None;
-        }
-        // Reading CCR2 clears CC2IF; CC2OF means a VSYNC was overwritten unread (the
-        // Stabilizer then counts a missing VSYNC from the interval).
-        let t = self.tim2.ccr2().read().bits();
-        if sr.cc2of().bit_is_set() {
-            self.tim2.sr().modify(|_, w| w.cc2of().clear_bit());
-            defmt::warn!("VSYNC capture overrun");
-        }
-        Some(t)
+        with_shared(|s| {
+            let sr = s.tim2.sr().read();
+            if !sr.cc2if().bit_is_set() {
+                return None;
+            }
+            // Reading CCR2 clears CC2IF; CC2OF means a VSYNC was overwritten unread (the
+            // Stabilizer then counts a missing VSYNC from the interval).
+            let t = s.tim2.ccr2().read().bits();
+            if sr.cc2of().bit_is_set() {
+                s.tim2.sr().modify(|_, w| w.cc2of().clear_bit());
+                defmt::warn!("VSYNC capture overrun");
+            }
+            Some(t)
+        })
+        .flatten()
     }
 
-    fn take_imu_int(&mut self) -> bool {
-        let fired = self.int1.check_interrupt();
-        if fired {
-            self.int1.clear_interrupt_pending_bit();
-        }
-        fired
+    fn imu_last_read(&self) -> Option<u32> {
+        with_shared(|s| s.irq.last_read()).flatten()
     }
 
-    fn imu(&mut self) -> Option<&mut IMU> {
-        self.imu.as_mut()
+    fn pend_imu(&mut self) {
+        NVIC::pend(Interrupt::EXTI4);
     }
 
     fn send(&mut self, bytes: &[u8]) -> Result<(), Self::TxError> {
