@@ -136,7 +136,7 @@ mod tests {
     use std::rc::Rc;
 
     /// Simulated time advances 100 µs per timer read and 5 µs per byte sent; VSYNC every
-    /// 33 333 µs; INT1 pulses every 8 ms (a watermark of 8 samples) unless `int1` is off,
+    /// 33 333 µs; INT1 pulses every 4 ms (a watermark of 4 samples) unless `int1` is off,
     /// and the "interrupt" (the handler's state, [`ImuIrq`]) runs at once on a pulse or
     /// a pend, between any two board calls. Every byte sent is kept.
     struct FakeBoard<'q> {
@@ -156,7 +156,7 @@ mod tests {
         fn interrupts(&mut self) {
             let now = self.now.get();
             if self.int1 && now >= self.next_int1 {
-                self.next_int1 = now + 8_000;
+                self.next_int1 = now + 4_000;
                 self.handler();
             }
         }
@@ -235,7 +235,7 @@ mod tests {
             next_vsync: 50_000,
             irq: ImuIrq::new(imu, ImuLink::new(), imu_tx),
             int1,
-            next_int1: 8_000,
+            next_int1: 4_000,
             out: Vec::new(),
             sending: false,
             runs_while_sending: 0,
@@ -281,7 +281,7 @@ mod tests {
             sent,
             out,
             runs_while_sending,
-            ..
+            pends,
         } = run(true, true, 400_000);
         // VSYNCs at 50 ms + k·33.3 ms up to 400 ms: 11, all but possibly the last sent.
         assert!(sent.len() >= 10, "{sent:?}");
@@ -296,6 +296,9 @@ mod tests {
             assert_eq!(r.t_first.nanos(), (50_000 + 33_333 * s.frame as i64) * 1000);
         }
         assert!(runs_while_sending > 0);
+        // INT1 drives the reads: the fallback pends the handler only once, at start-up,
+        // before the first pulse (a handler that never ran is due).
+        assert_eq!(pends, 1);
     }
 
     #[test]

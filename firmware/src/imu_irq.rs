@@ -17,9 +17,11 @@ use gyrowarp_core::pipeline::{FifoRead, ImuInput, ImuLink};
 use heapless::spsc::Producer;
 
 /// The IMU handler runs at least this often, µs: the main loop pends it when INT1 has
-/// been silent this long (8 samples at 1 kHz fill the watermark in 8 ms; the FIFO holds
-/// far more, so a read 5 ms late loses nothing).
-pub const POLL_US: u32 = 5_000;
+/// been silent this long. The board's watermark (4 samples at 1 kHz) raises INT1 every
+/// 4 ms, so 12 ms is three missed pulses: INT1 drives the reads and the fallback only
+/// covers a lost one. The FIFO (2 KiB, 16-byte packets: 128 samples) holds far more than
+/// 12 ms, so a late read loses nothing.
+pub const POLL_US: u32 = 12_000;
 
 /// Whether the handler is due for a fallback run: it never ran, or its last read (at
 /// timer reading `last_read`) is at least [`POLL_US`] before `now`. The difference is

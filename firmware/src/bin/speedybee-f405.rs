@@ -7,7 +7,7 @@
 //! - INT1 (FIFO watermark, PC4 = EXTI4) runs the `EXTI4` handler, which reads the FIFO
 //!   over SPI1 and pushes the stamped samples into the IMU spsc queue
 //!   (`gyrowarp_firmware::imu_irq::ImuIrq::on_interrupt`, the producer side); if the
-//!   handler has been silent for 5 ms the main loop pends it (a lost pulse);
+//!   handler has been silent for 12 ms the main loop pends it (a lost pulse);
 //! - VSYNC is latched in hardware by TIM2's input capture (the µs counter at the edge),
 //!   so the stamp carries no software latency; the loop moves it into the VSYNC queue;
 //! - the Stabilizer (consumer side) drains both queues and, when a frame's table is
@@ -169,8 +169,9 @@ fn main() -> ! {
 
     let mut link = ImuLink::new();
     let imu_config = ImuConfig {
-        // INT1 every 8 samples (8 ms at 1 kHz); the FSYNC pin is not wired on this board.
-        watermark_packets: 8,
+        // INT1 every 4 samples (4 ms at 1 kHz, a third of imu_irq::POLL_US, so the
+        // interrupt drives the reads); the FSYNC pin is not wired on this board.
+        watermark_packets: 4,
         fsync: None::<FsyncEdge>,
         ..ImuConfig::default()
     };
