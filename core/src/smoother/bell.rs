@@ -5,8 +5,9 @@
 //! the frame's middle row (row (H − 1)/2, solved on the camera's row clock):
 //!
 //! ```text
-//! Δp_k = (p(t_mid − n T)* ⊗ p_k)^(1/n)                   physical per-frame velocity
-//!        (mean over n frame intervals, T = t_k − t_{k−1}; n = 1 is Bell's p_{k−1}* ⊗ p_k)
+//! Δp_k = least-squares slope of p over [t_mid − n T, t_mid], m samples   ([`velocity`])
+//!        (T = t_k − t_{k−1}; m = 2 is the n-interval mean (p(t_mid − nT)* ⊗ p_k)^(1/n),
+//!        and n = 1, m = 2 Bell's p_{k−1}* ⊗ p_k)
 //! v̂_k  = v_{k−1} ⊗ Δv_{k−1}                              prediction
 //! ω    = protrusion of the crop of v̂_k into the outer band (0 inside the inner region)
 //! Δv_k = slerp(I, Δv_{k−1}, d)                if ω = 0   (decay: the tripod feel)
@@ -34,8 +35,10 @@
 //! | quantity | format |
 //! |---|---|
 //! | v, p, Δv, Δp | [`Quat`] (Q30 components) |
-//! | d, α, ω, f, γ | Q30 in [0, 1] (ω saturates below 2) |
+//! | d, α, ω, f | Q30 in [0, 1] (ω saturates below 2) |
 //! | β | integer 1..=8 (ω^β by repeated Q30 products) |
+//!
+//! [`velocity`]: super::velocity
 
 use crate::camera::{Camera, PX_FRAC};
 use crate::math::q::mul_q30;
@@ -45,6 +48,7 @@ use crate::warp::{FrameWarp, OrientationSource};
 
 use super::crop::{Crop, CropEval, CropParams};
 use super::horizon::HorizonLock;
+use super::velocity::physical_velocity;
 use super::{unit_fraction, CropStatus, SmootherError, ONE};
 
 /// The filter's parameters. Defaults are binary fractions (`docs/ALGORITHMS.md`).
@@ -61,16 +65,16 @@ pub struct BellParams {
     /// Halvings of the guarantee's search along slerp(v, p), 1..=30 (default 12:
     /// f to 1/4096 of the way).
     pub search_steps: u8,
-    /// The lookahead's blend γ: Δv_k = slerp(Δv_{k+a}, Δv_k, γ), [0, 1] (default 7/8).
-    pub gamma: Q30,
-    /// α is clamped to [alpha_min, alpha_max] (default [1/2, 31/32]).
+    /// α is clamped to [alpha_min, alpha_max] (default [1/2, 63/64]).
     pub alpha_min: Q30,
     /// See `alpha_min`.
     pub alpha_max: Q30,
-    /// n: the physical velocity is the mean over the last n frame intervals,
-    /// Δp_k = (p(t_mid − n T)* ⊗ p_k)^(1/n), T = t_k − t_{k−1}, 1..=8 (default 4; 1 is
-    /// Bell's p_{k−1}* ⊗ p_k).
+    /// n: the physical velocity is the slope over the last n frame intervals,
+    /// T = t_k − t_{k−1}, 1..=8 (default 4).
     pub velocity_frames: u8,
+    /// m: orientations the slope is fitted to, 2..=16 (default 8; 2 is the n-interval
+    /// mean (p(t_mid − n T)* ⊗ p_k)^(1/n), and with n = 1 Bell's p_{k−1}* ⊗ p_k).
+    pub velocity_samples: u8,
     /// Horizon lock.
     pub horizon: HorizonLock,
 }
@@ -83,17 +87,16 @@ impl BellParams {
             damping: Q30::from_bits(63 << 24),
             beta: 1,
             search_steps: 12,
-            gamma: Q30::from_bits(7 << 27),
             alpha_min: Q30::from_bits(1 << 29),
-            alpha_max: Q30::from_bits(31 << 25),
+            alpha_max: Q30::from_bits(63 << 24),
             velocity_frames: 4,
+            velocity_samples: 8,
             horizon: HorizonLock::Off,
         }
     }
 
     fn check(&self) -> Result<(), SmootherError> {
         unit_fraction(self.damping.to_bits())?;
-        unit_fraction(self.gamma.to_bits())?;
         let (lo, hi) = (
             unit_fraction(self.alpha_min.to_bits())?,
             unit_fraction(self.alpha_max.to_bits())?,
@@ -102,6 +105,7 @@ impl BellParams {
             || !(1..=8).contains(&self.beta)
             || !(1..=30).contains(&self.search_steps)
             || !(1..=8).contains(&self.velocity_frames)
+            || !(2..=16).contains(&self.velocity_samples)
         {
             return Err(SmootherError::BadParameter);
         }
@@ -160,24 +164,6 @@ pub struct Bell {
     state: Option<State>,
 }
 
-/// q^n by repeated products (n ≥ 0; exact for any angle, unlike exp(n log q)).
-pub(crate) fn pow_int(q: Quat, n: u32) -> Quat {
-    let mut r = Quat::IDENTITY;
-    for _ in 0..n {
-        r = r.mul(q);
-    }
-    r
-}
-
-/// q^(1/n): exp(log(q)/n) on the shortest arc (n ≥ 1).
-pub(crate) fn root(q: Quat, n: u32) -> Quat {
-    let d = q
-        .log()
-        .to_bits()
-        .map(|c| (c as i64 / n.max(1) as i64) as i32);
-    Quat::exp(crate::math::Vec3::<Q30>::from_bits(d))
-}
-
 impl Bell {
     /// A filter for `camera`; errors name the bad parameter.
     pub fn new(camera: &Camera, params: &BellParams) -> Result<Self, SmootherError> {
@@ -222,24 +208,12 @@ impl Bell {
         t_frame: Instant,
         source: &O,
     ) -> Result<FrameOutput, SmootherError> {
-        self.step(camera, t_frame, &[], source)
-    }
-
-    /// One frame with the lookahead frames `future` (their first-row instants, nearest
-    /// first; the source must cover them too).
-    pub(crate) fn step<O: OrientationSource + ?Sized>(
-        &mut self,
-        camera: &Camera,
-        t_frame: Instant,
-        future: &[Instant],
-        source: &O,
-    ) -> Result<FrameOutput, SmootherError> {
         if let Some(s) = self.state {
             if t_frame <= s.t {
                 return Err(SmootherError::NotIncreasing);
             }
         }
-        match self.try_step(camera, t_frame, future, source) {
+        match self.try_step(camera, t_frame, source) {
             Ok(o) => Ok(o),
             Err(e) => {
                 // Hold: keep v, drop the velocity, take no physical velocity next time.
@@ -270,7 +244,6 @@ impl Bell {
         &mut self,
         camera: &Camera,
         t_frame: Instant,
-        future: &[Instant],
         source: &O,
     ) -> Result<FrameOutput, SmootherError> {
         let t_mid = Self::middle_row_time(camera, t_frame);
@@ -280,24 +253,25 @@ impl Bell {
             None => (p, Quat::IDENTITY, Some(p), false),
         };
         let mut dp = p_prev.map_or(Quat::IDENTITY, |q| q.conj().mul(p));
-        let n = self.params.velocity_frames.max(1) as u32;
-        if let (Some(s), true) = (self.state, n > 1 && p_prev.is_some()) {
-            // The mean velocity over n frame intervals; before the source reaches that
-            // far back, the one-frame velocity.
+        if let (Some(s), true) = (self.state, p_prev.is_some()) {
+            // The slope over n frame intervals; before the source reaches that far back,
+            // the one-frame velocity.
             let period = t_frame.duration_since(s.t).nanos();
-            let back = Instant::from_nanos(
-                t_mid
-                    .nanos()
-                    .saturating_sub(period.saturating_mul(n as i64)),
-            );
-            if let Ok(pb) = source.orientation_at(back) {
-                dp = root(pb.conj().mul(p), n);
+            if let Some(v) = physical_velocity(
+                source,
+                t_mid,
+                p,
+                period,
+                self.params.velocity_frames,
+                self.params.velocity_samples,
+            ) {
+                dp = v;
             }
         }
         let first = self.state.is_none();
         // A filter that has no velocity yet starts with the physical one.
         let dv_prev = if moving || first { dv_prev } else { dp };
-        let (mut dv, protrusion, alpha) = if first {
+        let (dv, protrusion, alpha) = if first {
             (Quat::IDENTITY, 0, ONE)
         } else {
             let e = self.eval(camera, t_frame, v_prev.mul(dv_prev), source, true)?;
@@ -321,19 +295,6 @@ impl Bell {
                 )
             }
         };
-        // Lookahead: the nearest future frame whose projected crop protrudes pulls the
-        // velocity toward the one that would bring v onto its physical orientation.
-        for (i, &t_a) in future.iter().enumerate() {
-            let n = i as u32 + 2; // v_{k+a} = v_{k−1} ⊗ Δv^(a+1), a = i + 1
-            let v_a = v_prev.mul(pow_int(dv, n));
-            let e = self.eval(camera, t_a, v_a, source, true)?;
-            if e.protrusion > 0 {
-                let p_a = source.orientation_at(Self::middle_row_time(camera, t_a))?;
-                let need = root(v_prev.conj().mul(p_a), n);
-                dv = need.slerp(dv, self.params.gamma);
-                break;
-            }
-        }
         let v = self.params.horizon.apply(v_prev.mul(dv));
         let (v, status, pull, overshoot) = self.guarantee(camera, t_frame, v, p, source)?;
         let applied = v_prev.conj().mul(v);
@@ -358,7 +319,7 @@ impl Bell {
 
     /// The crop guarantee: `v` if its crop fits, else the nearest orientation along
     /// slerp(v, p) that fits, else `p` (infeasible).
-    fn guarantee<O: OrientationSource + ?Sized>(
+    pub(crate) fn guarantee<O: OrientationSource + ?Sized>(
         &self,
         camera: &Camera,
         t_frame: Instant,

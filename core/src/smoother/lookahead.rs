@@ -1,22 +1,38 @@
 //! An optional lookahead of k frames, for users who accept k frames of latency.
 //!
-//! Bell et al.'s extension: with the candidate velocity Δv_k of the causal filter,
-//! project the virtual camera a frames ahead, v_{k+a} = v_{k−1} ⊗ Δv_k^{a+1}, and test
-//! its crop against frame k + a (its own rows, its own physical orientations). At the
-//! nearest a whose projected crop protrudes into the outer band, the velocity that would
-//! bring the virtual camera onto the physical orientation by then,
-//! Δv_{k+a} = (v_{k−1}* ⊗ p_{k+a})^{1/(a+1)}, is blended in:
-//! Δv_k = slerp(Δv_{k+a}, Δv_k, γ). The crop guarantee then runs on frame k exactly as
-//! without lookahead ([`super::bell`]), so the guarantee is the same.
+//! The causal filter ([`Bell`]) runs on every frame as it arrives; frame k is output
+//! when frame k + K is known, as the binomially weighted mean of the causal path over
+//! frames k − K … k + K (a zero-phase smoothing of what the causal filter did, centred on
+//! frame k), then levelled again (horizon lock) and put through the same crop guarantee
+//! as the causal filter ([`Bell`]'s slerp toward p_k, bisection), so the guarantee is the
+//! same:
 //!
-//! The buffer holds up to `N` frame instants (a const generic: no allocation); a
+//! ```text
+//! c_j   causal orientation of frame j
+//! v_k = c_k ⊗ exp( Σ_{j=k−K}^{k+K} w_j log(c_k* ⊗ c_j) / Σ w_j ),  w_j = C(2K, K + j − k)
+//! ```
+//!
+//! (binomial weights: a Gaussian of σ = √(K/2) frames; frames missing at the ends of a
+//! recording or after an IMU gap are left out of both sums). Bell et al.'s own extension
+//! — project v_{k+a} = v_{k−1} ⊗ Δv_k^{a+1}, blend toward the velocity that reaches
+//! p_{k+a} — was measured worse than no lookahead at all on the simulated hover flight
+//! (`docs/ALGORITHMS.md` § Smoother): it pulls the camera toward the physical path
+//! whenever a future crop protrudes. Smoothing the causal path instead can only remove
+//! motion above the window's pass band, and the causal path it smooths already keeps the
+//! crop inside, so the guarantee rarely has to act.
+//!
+//! Formats: the weights are exact integers (C(64, 32) < 2^61), the weighted sums of Q30
+//! half-angle vectors are i128, the mean is saturated to Q30.
+//!
+//! The buffer holds up to `N` frames on each side (a const generic: no allocation); a
 //! lookahead larger than `N` is [`SmootherError::LookaheadTooLarge`]. Frame k is output
-//! when frame k + k_ahead is pushed, so the orientation source must still hold frame k
-//! then (the host's 4096-entry timeline holds 4 s at 1 kHz). k = 0 is the causal filter.
+//! when frame k + K is pushed, so the orientation source must still hold frame k then
+//! (the host's 4096-entry timeline holds 4 s at 1 kHz). K = 0 is the causal filter.
 
 use heapless::Deque;
 
 use crate::camera::Camera;
+use crate::math::{Quat, Vec3, Q30};
 use crate::time::Instant;
 use crate::warp::OrientationSource;
 
@@ -38,23 +54,41 @@ pub struct Ready {
 pub struct Lookahead<const N: usize> {
     bell: Bell,
     ahead: u16,
-    pending: Deque<Instant, N>,
+    /// The causal results of the frames after the next one to output (at most `ahead`).
+    future: Deque<Ready, N>,
+    /// The causal orientations of the last `ahead` frames output, oldest first.
+    past: Deque<Quat, N>,
+    /// The last orientation output (for the applied velocity).
+    last_out: Option<Quat>,
     last: Option<Instant>,
 }
 
+/// C(2K, r) for r = 0 … 2K (K ≤ 32: the largest, C(64, 32), is below 2^61; the running
+/// product C(2K, r) · (2K − r) is below 2^67 and kept in u128).
+fn binomial(two_k: u32, r: u32) -> i128 {
+    let mut c: u128 = 1;
+    for i in 0..r.min(two_k) {
+        c = c * (two_k - i) as u128 / (i + 1) as u128;
+    }
+    c as i128
+}
+
 impl<const N: usize> Lookahead<N> {
-    /// A filter that looks `ahead` frames ahead (0 ≤ ahead ≤ N).
+    /// A filter that looks `ahead` frames ahead (0 ≤ ahead ≤ N, at most 32).
     pub fn new(camera: &Camera, params: &BellParams, ahead: u16) -> Result<Self, SmootherError> {
-        if ahead as usize > N {
+        let capacity = N.min(MAX_AHEAD as usize) as u16;
+        if ahead > capacity {
             return Err(SmootherError::LookaheadTooLarge {
                 requested: ahead,
-                capacity: N.min(u16::MAX as usize) as u16,
+                capacity,
             });
         }
         Ok(Self {
             bell: Bell::new(camera, params)?,
             ahead,
-            pending: Deque::new(),
+            future: Deque::new(),
+            past: Deque::new(),
+            last_out: None,
             last: None,
         })
     }
@@ -81,19 +115,22 @@ impl<const N: usize> Lookahead<N> {
             return Err(SmootherError::NotIncreasing);
         }
         self.last = Some(t_frame);
+        let causal = Ready {
+            t_frame,
+            output: self.bell.update(camera, t_frame, source),
+        };
         if self.ahead == 0 {
-            let output = self.bell.step(camera, t_frame, &[], source);
-            return Ok(Some(Ready { t_frame, output }));
+            return Ok(Some(causal));
         }
-        if self.pending.len() < self.ahead as usize {
+        if self.future.len() < self.ahead as usize {
             // Capacity is N ≥ ahead: the push cannot fail here.
-            let _ = self.pending.push_back(t_frame);
+            let _ = self.future.push_back(causal);
             return Ok(None);
         }
-        let Some(now) = self.pending.pop_front() else {
+        let Some(now) = self.future.pop_front() else {
             return Ok(None);
         };
-        let _ = self.pending.push_back(t_frame);
+        let _ = self.future.push_back(causal);
         Ok(Some(self.output(camera, now, source)))
     }
 
@@ -104,26 +141,85 @@ impl<const N: usize> Lookahead<N> {
         camera: &Camera,
         source: &O,
     ) -> Option<Ready> {
-        let now = self.pending.pop_front()?;
+        let now = self.future.pop_front()?;
         Some(self.output(camera, now, source))
+    }
+
+    /// The binomial mean of the causal path around `c` (frame k's causal orientation).
+    fn smooth(&self, c: Quat) -> Quat {
+        let k = self.ahead as u32;
+        let cc = c.conj();
+        let (mut acc, mut wsum) = ([0i128; 3], 0i128);
+        let mut add = |r: u32, q: Quat| {
+            let w = binomial(2 * k, r);
+            for (a, x) in acc.iter_mut().zip(cc.mul(q).log().to_bits()) {
+                *a += w * x as i128;
+            }
+            wsum += w;
+        };
+        // past holds frames k − len … k − 1: offset r = K − (len − i).
+        let np = self.past.len() as u32;
+        for (i, &q) in self.past.iter().enumerate() {
+            add(k - (np - i as u32), q);
+        }
+        add(k, c);
+        for (i, f) in self.future.iter().enumerate() {
+            if let Ok(o) = f.output {
+                add(k + 1 + i as u32, o.orientation);
+            }
+        }
+        // wsum ≥ C(2K, K) ≥ 1; |mean| ≤ max |x| < 2^31.
+        let mean = acc.map(|a| sat32_i128(a / wsum.max(1)));
+        c.mul(Quat::exp(Vec3::<Q30>::from_bits(mean)))
     }
 
     fn output<O: OrientationSource + ?Sized>(
         &mut self,
         camera: &Camera,
-        now: Instant,
+        now: Ready,
         source: &O,
     ) -> Ready {
-        let mut future = [Instant::ZERO; N];
-        let mut n = 0;
-        for (slot, &t) in future.iter_mut().zip(self.pending.iter()) {
-            *slot = t;
-            n += 1;
+        let c = match now.output {
+            Ok(c) => c,
+            Err(e) => {
+                // The causal filter held; the window restarts after the gap.
+                self.past.clear();
+                return Ready {
+                    t_frame: now.t_frame,
+                    output: Err(e),
+                };
+            }
+        };
+        let v = self.bell.params().horizon.apply(self.smooth(c.orientation));
+        let output = self
+            .bell
+            .guarantee(camera, now.t_frame, v, c.physical, source)
+            .map(|(v, status, pull, overshoot)| {
+                let velocity = self.last_out.map_or(c.velocity, |l| l.conj().mul(v));
+                self.last_out = Some(v);
+                FrameOutput {
+                    orientation: v,
+                    velocity,
+                    pull,
+                    status,
+                    overshoot,
+                    ..c
+                }
+            });
+        if self.past.len() >= self.ahead as usize {
+            let _ = self.past.pop_front();
         }
-        let output = self.bell.step(camera, now, &future[..n], source);
+        let _ = self.past.push_back(c.orientation);
         Ready {
-            t_frame: now,
+            t_frame: now.t_frame,
             output,
         }
     }
+}
+
+/// The largest lookahead (the binomial weights stay exact up to C(64, 32)).
+pub const MAX_AHEAD: u16 = 32;
+
+fn sat32_i128(v: i128) -> i32 {
+    v.clamp(i32::MIN as i128, i32::MAX as i128) as i32
 }

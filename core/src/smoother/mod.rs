@@ -38,6 +38,7 @@ pub mod crop;
 pub mod horizon;
 pub mod lookahead;
 pub mod regions;
+pub mod velocity;
 
 pub use bell::{Bell, BellParams, FrameOutput};
 pub use crop::{Crop, CropEval, CropParams};

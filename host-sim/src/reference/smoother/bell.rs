@@ -5,12 +5,14 @@ use nalgebra::UnitQuaternion;
 
 use super::crop::{RefCrop, RefCropParams};
 use super::horizon::Horizon;
-use super::{exp_half, log_half, Orientation, Status};
+use super::velocity::physical_velocity;
+use super::{Orientation, Status};
 use crate::reference::timeline::{slerp, TimelineError};
 use crate::reference::warp::RefCamera;
 
-/// Parameters (the core's defaults: d = 63/64, β = 1, α ∈ [1/2, 31/32], a 4-frame
-/// velocity window, 12 halvings, γ = 7/8; padding 1/8 of the margin).
+/// Parameters (the core's defaults: d = 63/64, β = 1, α ∈ [1/2, 63/64], the velocity
+/// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/8 of the
+/// margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefBellParams {
     /// The crop.
@@ -21,13 +23,13 @@ pub struct RefBellParams {
     pub beta: u8,
     /// Halvings of the guarantee's search.
     pub search_steps: u8,
-    /// γ of the lookahead.
-    pub gamma: f64,
     /// Horizon lock.
     pub horizon: Horizon,
-    /// n: the physical velocity is the mean over the last n frame intervals,
-    /// (p(t_mid − n T)* ⊗ p_k)^(1/n), T = t_k − t_{k−1} (1 = Bell's Δp).
+    /// n: the physical velocity is the slope over the last n frame intervals,
+    /// T = t_k − t_{k−1}.
     pub velocity_frames: u32,
+    /// m: orientations the slope is fitted to, 2..=16 (2: the n-interval mean).
+    pub velocity_samples: u32,
     /// α is clamped to [alpha_min, alpha_max].
     pub alpha_min: f64,
     /// See `alpha_min`.
@@ -42,11 +44,11 @@ impl RefBellParams {
             damping: 63.0 / 64.0,
             beta: 1,
             search_steps: 12,
-            gamma: 7.0 / 8.0,
             horizon: Horizon::Off,
             alpha_min: 0.5,
-            alpha_max: 31.0 / 32.0,
+            alpha_max: 63.0 / 64.0,
             velocity_frames: 4,
+            velocity_samples: 8,
         }
     }
 }
@@ -106,16 +108,6 @@ pub fn middle_row_time(cam: &RefCamera, t_frame: f64) -> f64 {
     cam.row_time(t_frame, (cam.height as f64 - 1.0) / 2.0)
 }
 
-/// q^n by repeated products.
-pub fn pow_int(q: &UnitQuaternion<f64>, n: u32) -> UnitQuaternion<f64> {
-    (0..n).fold(UnitQuaternion::identity(), |r, _| r * q)
-}
-
-/// q^(1/n) on the shortest arc.
-pub fn root(q: &UnitQuaternion<f64>, n: u32) -> UnitQuaternion<f64> {
-    exp_half(&(log_half(q) / n.max(1) as f64))
-}
-
 /// The crop guarantee: `v` if its crop fits; else the nearest orientation along
 /// slerp(v, p) that fits, by `steps` halvings; else `p` (infeasible). Returns
 /// (orientation, status, fraction toward p, overshoot px).
@@ -152,15 +144,16 @@ pub fn guarantee(
 impl RefBell {
     /// A filter; errors name the bad parameter.
     pub fn new(camera: &RefCamera, params: &RefBellParams) -> anyhow::Result<Self> {
-        if !(0.0..=1.0).contains(&params.damping) || !(0.0..=1.0).contains(&params.gamma) {
-            anyhow::bail!("damping and gamma must lie in [0, 1]");
+        if !(0.0..=1.0).contains(&params.damping) {
+            anyhow::bail!("the damping must lie in [0, 1]");
         }
         if !(1..=8).contains(&params.beta)
             || !(1..=30).contains(&params.search_steps)
             || !(1..=8).contains(&params.velocity_frames)
+            || !(2..=16).contains(&params.velocity_samples)
         {
             anyhow::bail!(
-                "beta and the velocity window must lie in 1..=8, the search steps in 1..=30"
+                "beta and the velocity window must lie in 1..=8, the velocity samples in 2..=16, the search steps in 1..=30"
             );
         }
         if !(0.0 <= params.alpha_min
@@ -177,24 +170,14 @@ impl RefBell {
         })
     }
 
-    /// One frame (zero lookahead).
+    /// One frame. On an error the filter holds (v kept, velocity zero, no physical
+    /// velocity next frame).
     pub fn update(
         &mut self,
         t_frame: f64,
         orientation: Orientation<'_>,
     ) -> Result<RefFrameOutput, TimelineError> {
-        self.step(t_frame, &[], orientation)
-    }
-
-    /// One frame with lookahead frames `future` (nearest first). On an error the
-    /// filter holds (v kept, velocity zero, no physical velocity next frame).
-    pub fn step(
-        &mut self,
-        t_frame: f64,
-        future: &[f64],
-        orientation: Orientation<'_>,
-    ) -> Result<RefFrameOutput, TimelineError> {
-        match self.try_step(t_frame, future, orientation) {
+        match self.try_step(t_frame, orientation) {
             Ok(o) => Ok(o),
             Err(e) => {
                 if let Some(s) = self.state.as_mut() {
@@ -211,7 +194,6 @@ impl RefBell {
     fn try_step(
         &mut self,
         t_frame: f64,
-        future: &[f64],
         orientation: Orientation<'_>,
     ) -> Result<RefFrameOutput, TimelineError> {
         let cam = self.camera;
@@ -222,12 +204,17 @@ impl RefBell {
             None => (p, id, Some(p), false),
         };
         let mut dp = p_prev.map_or(id, |q| q.inverse() * p);
-        let n = self.params.velocity_frames.max(1);
-        if let (Some(s), true) = (self.state, n > 1 && p_prev.is_some()) {
+        if let (Some(s), true) = (self.state, p_prev.is_some()) {
             let tm = middle_row_time(&cam, t_frame);
-            let back = tm - n as f64 * (t_frame - s.t);
-            if let Ok(pb) = orientation(back) {
-                dp = root(&(pb.inverse() * p), n);
+            if let Some(v) = physical_velocity(
+                orientation,
+                tm,
+                &p,
+                t_frame - s.t,
+                self.params.velocity_frames,
+                self.params.velocity_samples,
+            ) {
+                dp = v;
             }
         }
         // A filter that has no velocity yet starts with the physical one.
@@ -236,7 +223,7 @@ impl RefBell {
         } else {
             dp
         };
-        let (mut dv, protrusion, alpha) = if self.state.is_none() {
+        let (dv, protrusion, alpha) = if self.state.is_none() {
             (id, 0.0, 1.0)
         } else {
             let e = self
@@ -252,17 +239,6 @@ impl RefBell {
                 (slerp(&dp, &dv_prev, alpha), e.protrusion, alpha)
             }
         };
-        for (i, &t_a) in future.iter().enumerate() {
-            let n = i as u32 + 2;
-            let v_a = v_prev * pow_int(&dv, n);
-            let e = self.crop.evaluate(&cam, t_a, &v_a, orientation, true)?;
-            if e.protrusion > 0.0 {
-                let p_a = orientation(middle_row_time(&cam, t_a))?;
-                let need = root(&(v_prev.inverse() * p_a), n);
-                dv = slerp(&need, &dv, self.params.gamma);
-                break;
-            }
-        }
         let first = self.state.is_none();
         let v = self.params.horizon.apply(v_prev * dv);
         let (v, status, pull, overshoot) = guarantee(

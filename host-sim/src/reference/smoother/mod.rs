@@ -7,6 +7,7 @@
 //! - [`regions`]: inner region, outer band, protrusion ω;
 //! - [`bell`]: the non-linear filter with the guarantee ([`bell::guarantee`], shared by
 //!   the baselines);
+//! - [`velocity`]: the physical velocity, a least-squares slope;
 //! - [`lookahead`]: k frames ahead;
 //! - [`horizon`]: roll / pitch lock to gravity;
 //! - [`gaussian`], [`lowpass`]: the baselines.
@@ -22,6 +23,7 @@ pub mod horizon;
 pub mod lookahead;
 pub mod lowpass;
 pub mod regions;
+pub mod velocity;
 
 pub use bell::{guarantee, RefBell, RefBellParams, RefFrameOutput};
 pub use crop::{RefCrop, RefCropEval, RefCropParams};
