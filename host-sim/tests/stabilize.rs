@@ -22,7 +22,7 @@ use gyrowarp_sim::export::virtual_camera::{core_timeline, ref_camera};
 use gyrowarp_sim::export::{self, Smoother, WarpSettings};
 use gyrowarp_sim::metrics::{self, Input, Metrics};
 use gyrowarp_sim::reference::smoother::bell::RefState;
-use gyrowarp_sim::reference::smoother::{angle, RefBell, RefBellParams};
+use gyrowarp_sim::reference::smoother::{angle, Horizon, RefBell, RefBellParams};
 use gyrowarp_sim::reference::{self, ReferenceTimeline};
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig, TrackConfig};
 use nalgebra::{Quaternion, UnitQuaternion};
@@ -163,6 +163,22 @@ fn to_ref(q: Quat) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z))
 }
 
+/// The same orientation samples as the core's Q30 timeline and as an f64 timeline that
+/// reads exactly the core's quantised values.
+fn twin_timelines(
+    entries: &[(f64, UnitQuaternion<f64>)],
+) -> (Box<Timeline<65536>>, ReferenceTimeline) {
+    let mut tl: Box<Timeline<65536>> = Box::default();
+    let mut exact = Vec::with_capacity(entries.len());
+    for &(t, q) in entries {
+        let c = q.quaternion();
+        let q = Quat::from_f64([c.w, c.i, c.j, c.k]).unwrap();
+        tl.push(Instant::from_secs_f64(t), q).unwrap();
+        exact.push((t, to_ref(q)));
+    }
+    (tl, ReferenceTimeline::from_entries(exact).unwrap())
+}
+
 /// The core's filter against its f64 twin on the same orientation samples (the core's
 /// own fusion, given to both): per frame (one step from the core's state) and over the
 /// whole run.
@@ -170,26 +186,7 @@ fn to_ref(q: Quat) -> UnitQuaternion<f64> {
 fn core_filter_agrees_with_its_f64_twin() {
     let ds = dataset(Scenario::Hover);
     let s = settings(BELL);
-    let tl_f = core_timeline(&ds, &s).unwrap();
-    let mut tl: Box<Timeline<65536>> = Box::default();
-    for &(t, q) in tl_f.entries() {
-        let c = q.quaternion();
-        tl.push(
-            Instant::from_secs_f64(t),
-            Quat::from_f64([c.w, c.i, c.j, c.k]).unwrap(),
-        )
-        .unwrap();
-    }
-    // The reference reads exactly the core's samples.
-    let entries: Vec<_> = tl_f
-        .entries()
-        .iter()
-        .map(|&(t, q)| {
-            let c = q.quaternion();
-            (t, to_ref(Quat::from_f64([c.w, c.i, c.j, c.k]).unwrap()))
-        })
-        .collect();
-    let rtl = ReferenceTimeline::from_entries(entries).unwrap();
+    let (tl, rtl) = twin_timelines(core_timeline(&ds, &s).unwrap().entries());
     let orient = |t: f64| rtl.orientation_at(t);
     let cam = export::core_camera(&ds.camera, ReadoutDirection::TopToBottom, &ds.frames).unwrap();
     let rcam = ref_camera(&ds, ReadoutDirection::TopToBottom);
@@ -234,6 +231,110 @@ fn core_filter_agrees_with_its_f64_twin() {
     // Measured: 0.001 arcsec one step, 0.066 arcsec over the run.
     assert!(step_max < 0.05, "{step_max}");
     assert!(free_max < 1.0 && free_rms < 0.5, "{free_max} {free_rms}");
+}
+
+/// A banked turn at 1 kHz over 12 s: a level camera looking north banks (a roll about
+/// its optical axis) to `bank_deg` between t = 2 and 3 s (minimum jerk), turns at
+/// 0.3 rad/s about the vertical while banked, levels out between 8 and 9 s; a 0.1° 11 Hz
+/// pitch shake throughout.
+fn banked_turn(bank_deg: f64) -> Vec<(f64, UnitQuaternion<f64>)> {
+    use nalgebra::Vector3;
+    let level = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+    let ease = |x: f64| {
+        let x = x.clamp(0.0, 1.0);
+        x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+    };
+    let mut yaw = 0.0;
+    (0..=12_000)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            let s = ease(t - 2.0) - ease(t - 8.0);
+            yaw += 0.3 * s * 1e-3;
+            let shake = 0.1f64.to_radians() * (2.0 * std::f64::consts::PI * 11.0 * t).sin();
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw)
+                * level
+                * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), bank_deg.to_radians() * s)
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), shake);
+            (t, q)
+        })
+        .collect()
+}
+
+/// The horizon's tilt in a view R_wc, deg: the angle of the image's x axis to the
+/// horizontal, atan2(u_x, −u_y) with u = R_wcᵀ ẑ the up direction in camera axes.
+fn tilt_deg(q: &UnitQuaternion<f64>) -> f64 {
+    let u = q.inverse() * nalgebra::Vector3::z();
+    u.x.atan2(-u.y).to_degrees()
+}
+
+/// Horizon lock through a banked turn: a bank the 10 % crop can absorb is levelled; a
+/// steeper one is levelled as far as the crop allows and no further (0 violations); the
+/// f64 twin agrees with the core.
+#[test]
+fn horizon_lock_levels_a_banked_turn_within_the_crop() {
+    let cfg = SimConfig {
+        scenario: Scenario::Static,
+        duration: 11.5,
+        tracks: TrackConfig {
+            count: 0,
+            ..TrackConfig::default()
+        },
+        ..SimConfig::default()
+    };
+    let ds = simulate(&cfg).unwrap().0;
+    let cam = export::core_camera(&ds.camera, ReadoutDirection::TopToBottom, &ds.frames).unwrap();
+    let rcam = ref_camera(&ds, ReadoutDirection::TopToBottom);
+    let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).filter(|&t| t > 0.1).collect();
+    // Measured: 3° → at most 0.09° left; 15° → at most 6.75° left (the crop's room for
+    // roll at 16:9 is about 8°); the twin within 5.2 arcsec over the run.
+    for (bank, max_out) in [(3.0f64, 0.2f64), (15.0, 7.5)] {
+        let (tl, rtl) = twin_timelines(&banked_turn(bank));
+        let orient = |t: f64| rtl.orientation_at(t);
+        let mut p = BellParams::with_crop(CropParams::default());
+        p.horizon = HorizonLock::Roll;
+        let mut core: Lookahead<4> = Lookahead::new(&cam, &p, 0).unwrap();
+        let mut rp = RefBellParams::with_margin(0.1);
+        rp.horizon = Horizon::Roll;
+        let mut twin = RefBell::new(&rcam, &rp).unwrap();
+        let (mut path, mut twin_max, mut hold_max, mut phys_min) =
+            (Vec::new(), 0.0f64, 0.0f64, f64::MAX);
+        for &t in &frames {
+            let o = core
+                .push(&cam, Instant::from_secs_f64(t), tl.as_ref())
+                .unwrap()
+                .unwrap()
+                .output
+                .unwrap();
+            let r = twin.update(t, &orient).unwrap();
+            let v = to_ref(o.orientation);
+            twin_max = twin_max.max(angle(&(v.inverse() * r.orientation)).to_degrees() * 3600.0);
+            if (4.0..7.5).contains(&t) {
+                // The bank held: the output's tilt against the camera's.
+                hold_max = hold_max.max(tilt_deg(&v).abs());
+                phys_min = phys_min.min(tilt_deg(&to_ref(o.physical)).abs());
+            }
+            path.push(v);
+        }
+        let m = metrics::compute(&Input {
+            camera: &rcam,
+            margin: 0.1,
+            frames: &frames,
+            virtual_path: &path,
+            orientation: &orient,
+            latency_frames: 0,
+            cell: 16,
+        })
+        .unwrap()
+        .0;
+        println!(
+            "bank {bank} deg: output tilt at most {hold_max:.3} deg (camera {phys_min:.2} deg), {} violations, twin {twin_max:.3} arcsec",
+            m.crop_violations
+        );
+        assert_eq!(m.crop_violations, 0, "bank {bank}: {m:?}");
+        assert!(phys_min > bank - 0.3, "{phys_min}");
+        assert!(hold_max < max_out, "bank {bank}: {hold_max}");
+        assert!(twin_max < 10.0, "bank {bank}: {twin_max} arcsec");
+    }
 }
 
 fn gyrowarp(args: &[&str]) -> (i32, String) {
