@@ -135,26 +135,26 @@ fn lookahead_is_at_least_as_good_as_none() {
     for scen in [Scenario::Hover, Scenario::Fpv] {
         let ds = dataset(scen);
         let none = measure(&ds, BELL);
-        let mut prev = none.jitter_reduction_db;
-        for k in [3u16] {
-            let m = measure(
-                &ds,
-                Smoother::Bell {
-                    lookahead: k,
-                    horizon: HorizonLock::Off,
-                },
-            );
-            println!(
-                "{scen}: lookahead {k}: {:.2} dB (k = 0: {:.2} dB), lag {:.2} deg",
-                m.jitter_reduction_db, none.jitter_reduction_db, m.lag_deg
-            );
-            assert_eq!(m.crop_violations, 0, "{scen} k {k}: {m:?}");
-            assert_eq!(m.latency_frames, k as usize);
-            assert_eq!(m.frames, 900);
-            // Measured: hover 19.9 → 20.6 dB, fpv −1.0 → −0.2 dB (k = 8: 21.4, 0.9 dB).
-            assert!(m.jitter_reduction_db >= prev, "{scen} k {k}: {m:?}");
-            prev = m.jitter_reduction_db;
-        }
+        let k = 3u16;
+        let m = measure(
+            &ds,
+            Smoother::Bell {
+                lookahead: k,
+                horizon: HorizonLock::Off,
+            },
+        );
+        println!(
+            "{scen}: lookahead {k}: {:.2} dB (k = 0: {:.2} dB), lag {:.2} deg",
+            m.jitter_reduction_db, none.jitter_reduction_db, m.lag_deg
+        );
+        assert_eq!(m.crop_violations, 0, "{scen} k {k}: {m:?}");
+        assert_eq!(m.latency_frames, k as usize);
+        assert_eq!(m.frames, 900);
+        // Measured: hover 19.9 → 20.6 dB, fpv −1.0 → −0.2 dB (k = 8: 21.4, 0.9 dB).
+        assert!(
+            m.jitter_reduction_db >= none.jitter_reduction_db,
+            "{scen} k {k}: {m:?}"
+        );
     }
 }
 
