@@ -20,12 +20,14 @@ use gyrowarp_sim::cli::stabilize::virtual_path;
 use gyrowarp_sim::dataset::Dataset;
 use gyrowarp_sim::export::virtual_camera::{core_timeline, ref_camera};
 use gyrowarp_sim::export::{self, Smoother, WarpSettings};
+use gyrowarp_sim::metrics::spectrum;
 use gyrowarp_sim::metrics::{self, Input, Metrics};
+use gyrowarp_sim::reference::smoother::bell::middle_row_time;
 use gyrowarp_sim::reference::smoother::bell::RefState;
-use gyrowarp_sim::reference::smoother::{angle, Horizon, RefBell, RefBellParams};
+use gyrowarp_sim::reference::smoother::{angle, log_half, Horizon, RefBell, RefBellParams};
 use gyrowarp_sim::reference::{self, ReferenceTimeline};
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig, TrackConfig};
-use nalgebra::{Quaternion, UnitQuaternion};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 fn dataset(s: Scenario) -> Dataset {
     let cfg = SimConfig {
@@ -126,6 +128,123 @@ fn issue_target_20_db() {
         let m = measure(&dataset(scen), BELL);
         assert!(m.jitter_reduction_db >= 20.0, "{scen}: {m:?}");
     }
+}
+
+/// The largest rotation of the view the 10 % crop allows at 1280 × 720, f = 900 px: yaw
+/// atan(128 / 900) ≈ 8.1° (pitch 4.6°).
+const ROOM_DEG: f64 = 8.1;
+
+/// Why 20 dB is out of reach on fpv with a 10 % crop, in numbers: the raw camera's
+/// motion above 1 Hz is almost all in the 1–2 Hz band of the flips, rolls and turns (not
+/// the vibration), and a path smooth enough to cut it by 20 dB — the camera's own
+/// angular velocity through a zero-phase low-pass, which sees the future, with no crop —
+/// has to leave the camera by tens of degrees, where the crop has about 8° of room; with
+/// the guarantee the offline Gaussian gains nothing.
+#[test]
+fn fpv_manoeuvres_leave_no_room_for_20_db() {
+    let ds = dataset(Scenario::Fpv);
+    let s = settings(BELL);
+    let tl = core_timeline(&ds, &s).unwrap();
+    let clock = reference::Calibration::from_camera_model(&ds.camera).unwrap();
+    let orient = |t: f64| tl.orientation_at(clock.t_imu(t));
+    let cam = ref_camera(&ds, s.direction);
+    let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).collect();
+    let tm: Vec<f64> = frames.iter().map(|&t| middle_row_time(&cam, t)).collect();
+    let p: Vec<_> = tm.iter().map(|&t| orient(t).unwrap()).collect();
+    let run = |path: &[UnitQuaternion<f64>]| {
+        metrics::compute(&Input {
+            camera: &cam,
+            margin: 0.1,
+            frames: &frames,
+            virtual_path: path,
+            orientation: &orient,
+            latency_frames: 0,
+            cell: 16,
+        })
+        .unwrap()
+    };
+    // The raw camera: the share of its > 1 Hz power below 2 Hz.
+    let (raw, series) = run(&p);
+    let band = |lo: f64, hi: f64| -> f64 {
+        series
+            .freq
+            .iter()
+            .zip(&series.raw_power)
+            .filter(|(f, _)| **f > lo && **f <= hi)
+            .map(|(_, w)| w)
+            .sum()
+    };
+    let share = band(1.0, 2.0) / band(1.0, f64::MAX);
+    println!(
+        "fpv raw: {:.1} deg/s above 1 Hz, {:.1} % of its power in 1-2 Hz",
+        raw.raw_jitter_deg_s,
+        100.0 * share
+    );
+    // Measured: 97.0 %.
+    assert!(share > 0.9, "{share}");
+    // The path a 20 dB cut needs: the camera's own angular velocity through a zero-phase
+    // Gaussian low-pass (σ in frames), integrated; its offset from the camera is the
+    // integral of the velocity removed (small-angle, per axis).
+    let fps = 30.0;
+    let w: Vec<Vector3<f64>> = (1..p.len())
+        .map(|k| log_half(&(p[k - 1].inverse() * p[k])) * (2.0 * fps))
+        .collect();
+    let above = |x: &[Vector3<f64>]| -> f64 {
+        (0..3)
+            .map(|a| {
+                let v: Vec<f64> = x.iter().map(|r| r[a]).collect();
+                let (f, pw) = spectrum::power_spectrum(&v, fps);
+                spectrum::band_power(&f, &pw, 1.0)
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut reached = false;
+    for sigma_s in [0.1, 0.2, 0.3] {
+        let sig = sigma_s * fps;
+        let r = (3.0 * sig).ceil() as usize;
+        let smooth: Vec<Vector3<f64>> = (0..w.len())
+            .map(|k| {
+                let (mut acc, mut ws) = (Vector3::zeros(), 0.0);
+                for j in k.saturating_sub(r)..(k + r + 1).min(w.len()) {
+                    let x = (j as f64 - k as f64) / sig;
+                    let g = (-0.5 * x * x).exp();
+                    acc += w[j] * g;
+                    ws += g;
+                }
+                acc / ws
+            })
+            .collect();
+        let db = 20.0 * (above(&w) / above(&smooth)).log10();
+        let mut off = Vector3::zeros();
+        let (mut worst, mut beyond) = (0.0f64, 0usize);
+        for (a, b) in smooth.iter().zip(&w) {
+            off += (a - b) / fps;
+            let d = off.norm().to_degrees();
+            worst = worst.max(d);
+            beyond += (d > ROOM_DEG) as usize;
+        }
+        println!(
+            "fpv: zero-phase low-pass of the camera's velocity, sigma {sigma_s} s: {db:.1} dB, up to {worst:.0} deg from the camera, {beyond} of 899 frames beyond {ROOM_DEG} deg"
+        );
+        // Measured: σ 0.1, 0.2, 0.3 s give 3.5, 11.8, 23.1 dB and leave the camera by up
+        // to 12°, 34°, 55° (34, 280, 451 frames beyond the crop's room): the one that
+        // reaches 20 dB needs far more room than the crop has, on half the frames.
+        if db >= 20.0 {
+            reached = true;
+            assert!(
+                worst > 3.0 * ROOM_DEG && beyond > 300,
+                "sigma {sigma_s}: {worst} {beyond}"
+            );
+        }
+    }
+    assert!(reached, "no low-pass reached 20 dB");
+    let guarded = measure(&ds, Smoother::Gaussian { sigma: 0.5 });
+    println!(
+        "fpv gaussian sigma 0.5 s with the guarantee: {:.2} dB",
+        guarded.jitter_reduction_db
+    );
+    assert!(guarded.jitter_reduction_db < 3.0, "{guarded:?}");
 }
 
 /// A lookahead of k frames uses the future: at least as good as k = 0 on both flights,
