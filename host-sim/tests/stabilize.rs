@@ -206,10 +206,11 @@ fn fpv_manoeuvres_leave_no_room_for_20_db() {
         let smooth: Vec<Vector3<f64>> = (0..w.len())
             .map(|k| {
                 let (mut acc, mut ws) = (Vector3::zeros(), 0.0);
-                for j in k.saturating_sub(r)..(k + r + 1).min(w.len()) {
+                let lo = k.saturating_sub(r);
+                for (j, wj) in w.iter().enumerate().skip(lo).take(k + r + 1 - lo) {
                     let x = (j as f64 - k as f64) / sig;
                     let g = (-0.5 * x * x).exp();
-                    acc += w[j] * g;
+                    acc += wj * g;
                     ws += g;
                 }
                 acc / ws
