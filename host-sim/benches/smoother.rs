@@ -1,12 +1,13 @@
 //! Cost of the core's virtual camera per frame at 1280 × 720 (hover-like motion on a
 //! 1 kHz timeline): the filter's two crop tests (80 boundary samples each, solved through
-//! the rolling-shutter row-time iteration), and a frame that needs the guarantee's
-//! bisection (12 more tests).
+//! the rolling-shutter row-time iteration) and the velocity fit (8 timeline lookups), a
+//! frame that needs the guarantee's bisection (12 more tests), and a lookahead of 3
+//! frames (the binomial mean over 7 frames and one more crop test).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gyrowarp_core::camera::{Camera, CameraConfig};
 use gyrowarp_core::math::{Quat, Vec3, Q30};
-use gyrowarp_core::smoother::{Bell, BellParams};
+use gyrowarp_core::smoother::{Bell, BellParams, Lookahead};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::Timeline;
 
@@ -55,6 +56,20 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    let tl = timeline(0.05);
+    c.bench_function("bell frame, hover, lookahead 3", |b| {
+        let p = BellParams::default();
+        let mut f: Lookahead<8> = Lookahead::new(&cam, &p, 3).unwrap();
+        let mut k = 0i64;
+        b.iter(|| {
+            if k % 100 == 0 {
+                f = Lookahead::new(&cam, &p, 3).unwrap();
+            }
+            let t = Instant::from_nanos(100_000_000 + (k % 100) * 33_333_333);
+            k += 1;
+            std::hint::black_box(f.push(&cam, t, tl.as_ref()).ok())
+        })
+    });
 }
 
 criterion_group!(benches, bench);

@@ -354,7 +354,7 @@ impl Bell {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::camera::CameraConfig;
     use crate::math::Vec3;
@@ -362,7 +362,7 @@ mod tests {
     use crate::timeline::TimelineError;
     use crate::warp::FnSource;
 
-    fn camera() -> Camera {
+    pub(crate) fn camera() -> Camera {
         let mut c = CameraConfig::pinhole(1280, 720, 900.0, 900.0, 639.5, 359.5);
         c.readout_time = 0.02;
         c.frame_period = Some(1.0 / 30.0);
@@ -371,7 +371,7 @@ mod tests {
 
     /// A yaw turn of 1 rad/s from t = 1 s to 2 s with a 0.5° 12 Hz shake on pitch;
     /// nothing before t = 0.
-    fn motion(t: Instant) -> Result<Quat, TimelineError> {
+    pub(crate) fn motion(t: Instant) -> Result<Quat, TimelineError> {
         let s = t.as_secs_f64();
         if s < 0.0 {
             return Err(TimelineError::TooOld);
@@ -429,7 +429,7 @@ mod tests {
             (2.0 * last[2].atan2(last[0]) - 1.0).abs() < 0.15,
             "{last:?}"
         );
-        // Measured: the output keeps 14 % of the pitch shake before the turn.
+        // Measured: the output keeps 9 % of the pitch shake before the turn.
         assert!(shake_out < 0.25 * shake_in, "{shake_out} vs {shake_in}");
         let _ = clamped;
     }

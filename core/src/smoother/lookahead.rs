@@ -223,3 +223,67 @@ pub const MAX_AHEAD: u16 = 32;
 fn sat32_i128(v: i128) -> i32 {
     v.clamp(i32::MIN as i128, i32::MAX as i128) as i32
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::smoother::bell::tests::{camera, motion};
+    use crate::smoother::CropStatus;
+    use crate::warp::{FnSource, FrameWarp};
+
+    /// The path (orientation, first-row instant) of a lookahead of `k` over 90 frames.
+    fn run(k: u16) -> heapless::Vec<(Quat, Instant), 96> {
+        let (cam, src) = (camera(), FnSource(motion));
+        let mut la = Lookahead::<8>::new(&cam, &BellParams::default(), k).unwrap();
+        let mut out = heapless::Vec::new();
+        let mut take = |r: Ready| {
+            let o = r.output.unwrap();
+            assert_ne!(o.status, CropStatus::Infeasible);
+            let _ = out.push((o.orientation, r.t_frame));
+        };
+        for i in 0..90 {
+            let t = Instant::from_nanos(100_000_000 + i * 33_333_333);
+            if let Some(r) = la.push(&cam, t, &src).unwrap() {
+                take(r);
+            }
+        }
+        while let Some(r) = la.flush(&cam, &src) {
+            take(r);
+        }
+        out
+    }
+
+    #[test]
+    fn the_lookahead_smooths_the_causal_path_and_keeps_the_crop() {
+        let (cam, src) = (camera(), FnSource(motion));
+        let crop = Bell::new(&cam, &BellParams::default()).unwrap();
+        let (causal, smooth) = (run(0), run(3));
+        assert_eq!((causal.len(), smooth.len()), (90, 90));
+        // The pitch kinks of the causal path before the turn (frames 4–20, after the
+        // start where the window is cut short): the frame-to-frame change of the pitch
+        // velocity, a second difference, summed in square (its total variation would not
+        // change: the velocity only decays there).
+        let shake = |path: &[(Quat, Instant)]| -> f64 {
+            let pitch =
+                |a: &(Quat, Instant), b: &(Quat, Instant)| a.0.conj().mul(b.0).log().to_f64()[0];
+            path.windows(3)
+                .skip(4)
+                .take(16)
+                .map(|w| {
+                    let d = pitch(&w[1], &w[2]) - pitch(&w[0], &w[1]);
+                    d * d
+                })
+                .sum()
+        };
+        let (a, b) = (shake(&causal), shake(&smooth));
+        // Measured: the lookahead keeps 35 % of the causal path's kink energy.
+        assert!(b < 0.5 * a, "lookahead {b} vs causal {a}");
+        for &(q, t) in smooth.iter() {
+            let e = crop
+                .crop()
+                .evaluate(&FrameWarp::new(&cam, t, q, &src), true)
+                .unwrap();
+            assert!(e.fits && e.overshoot == 0, "{t:?}: {e:?}");
+        }
+    }
+}
