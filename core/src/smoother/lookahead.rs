@@ -15,9 +15,9 @@
 //! (binomial weights: a Gaussian of σ = √(K/2) frames; frames missing at the ends of a
 //! recording or after an IMU gap are left out of both sums). Bell et al.'s own extension
 //! — project v_{k+a} = v_{k−1} ⊗ Δv_k^{a+1}, blend toward the velocity that reaches
-//! p_{k+a} — was measured worse than no lookahead at all on the simulated hover flight
-//! (`docs/ALGORITHMS.md` § Smoother): it pulls the camera toward the physical path
-//! whenever a future crop protrudes. Smoothing the causal path instead can only remove
+//! p_{k+a} — measured worse than no lookahead at all on the simulated hover flight in
+//! the previous version (`docs/ALGORITHMS.md` § Smoother): it pulls the camera toward
+//! the physical path whenever a future crop protrudes. Smoothing the causal path instead can only remove
 //! motion above the window's pass band, and the causal path it smooths already keeps the
 //! crop inside, so the guarantee rarely has to act.
 //!
