@@ -30,9 +30,14 @@ use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig, TrackConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 fn dataset(s: Scenario) -> Dataset {
+    dataset_seed(s, 0)
+}
+
+fn dataset_seed(s: Scenario, seed: u64) -> Dataset {
     let cfg = SimConfig {
         scenario: s,
         duration: 30.0,
+        seed,
         tracks: TrackConfig {
             count: 0,
             ..TrackConfig::default()
@@ -121,12 +126,38 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
 /// the 1–2 Hz part of the yaw turns (0.33 of its 0.34 deg/s; the raw camera has 0.38
 /// there), which it cannot smooth without lagging out of the 10 % margin — nor by any
 /// smoother on fpv (manoeuvres above 1 Hz, `fpv_manoeuvres_leave_no_room_for_20_db`).
+/// Hover on seeds 1–3 is further off (7–13 dB, `hover_on_other_seeds`).
 #[test]
 #[ignore]
 fn issue_target_20_db() {
     for scen in [Scenario::Hover, Scenario::Fpv] {
         let m = measure(&dataset(scen), BELL);
         assert!(m.jitter_reduction_db >= 20.0, "{scen}: {m:?}");
+    }
+}
+
+/// The same hover numbers on other seeds (not asserted: a record of how much the seed-0
+/// numbers depend on the flight). Run with `--ignored --nocapture`.
+#[test]
+#[ignore]
+fn hover_on_other_seeds() {
+    for seed in 1..=3 {
+        let ds = dataset_seed(Scenario::Hover, seed);
+        let k3 = Smoother::Bell {
+            lookahead: 3,
+            horizon: HorizonLock::Off,
+        };
+        let [b, l, g] = [BELL, k3, Smoother::Gaussian { sigma: 0.5 }].map(|s| measure(&ds, s));
+        println!(
+            "hover seed {seed}: raw {:.2} deg/s; bell {:.2} dB, lookahead 3 {:.2} dB, gaussian {:.2} dB; violations {} {} {}",
+            b.raw_jitter_deg_s,
+            b.jitter_reduction_db,
+            l.jitter_reduction_db,
+            g.jitter_reduction_db,
+            b.crop_violations,
+            l.crop_violations,
+            g.crop_violations
+        );
     }
 }
 
