@@ -17,6 +17,7 @@
 //! otherwise add up with the same sign at every step.
 
 use crate::imu::ImuSample;
+use crate::math::wide::mul_i32_u32;
 use crate::math::{Quat, Rate, Vec3};
 use crate::time::{Duration, Instant};
 
@@ -144,11 +145,13 @@ impl<C: Correction> Fusion<C> {
     /// `sum` is (ω_{k−1} − b̂_{k−1}) + (ω_k − b̂_k) + 2c in Rate raw units.
     fn half_angle_q58(sum: [i64; 3], dt: u32) -> [i64; 3] {
         sum.map(|s| {
-            // Clamp the sum to twice the i32 range so that (s >> 1)·dt < 2^63.
+            // Clamp the sum to twice the i32 range so that s >> 1 is an i32 and
+            // (s >> 1)·dt one 32 × 32-bit product (< 2^63).
             let s = s.clamp(2 * i32::MIN as i64, 2 * i32::MAX as i64);
             // s·dt/2 exactly: (s >> 1)·dt + (s & 1)·dt/2; Rate Q25 × Q32 = Q57 rad of
             // ω̄·dt, which is δ = ω̄·dt/2 in Q58.
-            (s >> 1) * dt as i64 + (s & 1) * (dt as i64 >> 1)
+            let odd = if s & 1 != 0 { (dt >> 1) as i64 } else { 0 };
+            mul_i32_u32((s >> 1) as i32, dt) + odd
         })
     }
 }

@@ -14,6 +14,7 @@
 
 use crate::imu::ImuSample;
 use crate::math::q::{round_shift, sat32};
+use crate::math::wide::{mul_i32, mul_i32_u32, mul_u32};
 use crate::math::{Quat, Rate, Vec3};
 use fixed::types::I16F16;
 
@@ -86,28 +87,33 @@ impl Correction for MahonyCorrection {
             return self.integral.map(|v| round_shift(v, GUARD));
         };
         let e = a.cross(q.up_in_body()).to_bits();
-        let kp = self.p.kp.to_bits() as i64;
-        let ki = self.p.ki.to_bits() as i64;
+        let kp = self.p.kp.to_bits();
+        let ki = self.p.ki.to_bits();
         let lim = (self.p.integral_limit.to_bits().max(0) as i64) << GUARD;
         let mut c = [0i64; 3];
         for i in 0..3 {
-            // k_i·e: Q16 × Q30 = Q46 → Q45; |·| < 2^61. Then × dt (Q32) >> 32.
-            let ki_e = round_shift(ki * e[i] as i64, 1);
+            // k_i·e: Q16 × Q30 = Q46 → Q45; |·| ≤ 2^62 + 2^0 fits after the shift. Then
+            // × dt (Q32) >> 32.
+            let ki_e = (mul_i32(ki, e[i]) + 1) >> 1;
             let inc = mul_q32_wide(ki_e, dt);
-            self.integral[i] = self.integral[i].saturating_add(inc).clamp(-lim, lim);
-            // k_p·e: Q46 → Rate Q25 by >> 21.
-            c[i] = round_shift(kp * e[i] as i64, 21) + round_shift(self.integral[i], GUARD);
+            // |b_I| ≤ lim < 2^51 and |inc| < 2^61: the sum cannot wrap before the clamp.
+            self.integral[i] = (self.integral[i] + inc).clamp(-lim, lim);
+            // k_p·e: Q46 → Rate Q25 by >> 21 (|k_p e| < 2^62: the bias add is safe).
+            c[i] = ((mul_i32(kp, e[i]) + (1 << 20)) >> 21)
+                + ((self.integral[i] + (1 << (GUARD - 1))) >> GUARD);
         }
         c
     }
 }
 
 /// round(x · dt / 2^32) for |x| < 2^62, dt a Q32 fraction: x = hi·2^32 + lo.
+/// Two 32 × 32-bit products (|hi·dt| < 2^62, lo·dt < 2^64 − 2^32, so neither the
+/// rounding add nor the final sum can overflow).
 fn mul_q32_wide(x: i64, dt: u32) -> i64 {
-    let hi = x >> 32; // |hi| < 2^30
-    let lo = (x & 0xFFFF_FFFF) as u64;
-    let lo_part = ((lo * dt as u64 + (1 << 31)) >> 32) as i64;
-    (hi * dt as i64).saturating_add(lo_part)
+    let hi = (x >> 32) as i32; // |hi| < 2^30
+    let lo = x as u32;
+    let lo_part = ((mul_u32(lo, dt) + (1 << 31)) >> 32) as i64;
+    mul_i32_u32(hi, dt) + lo_part
 }
 
 #[cfg(test)]

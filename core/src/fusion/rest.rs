@@ -16,7 +16,8 @@
 //! 10⁻¹³ rad/s.
 
 use crate::imu::ImuSample;
-use crate::math::q::{round_shift, sat32};
+use crate::math::q::sat32;
+use crate::math::wide::{mul_i32, mul_u32};
 use crate::math::{Rate, Vec3};
 use crate::time::Duration;
 
@@ -62,9 +63,9 @@ impl Default for RestParams {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct RestBias {
     p: RestParams,
-    /// 1/τ_lp and 1/τ_b in Q16 (s⁻¹).
-    inv_tau_lp: i64,
-    inv_tau_b: i64,
+    /// 1/τ_lp and 1/τ_b in Q16 (s⁻¹): at most 1000 s⁻¹ (τ ≥ 1 ms), so below 2²⁶.
+    inv_tau_lp: u32,
+    inv_tau_b: u32,
     w_lp: [i64; 3],
     a_lp: Option<[i64; 3]>,
     bias: [i64; 3],
@@ -75,10 +76,10 @@ pub struct RestBias {
 impl RestBias {
     /// A new estimator (bias zero).
     pub fn new(p: RestParams) -> Self {
-        // 1/τ in Q16 from τ in ns: 2^16 · 10^9 / τ; τ ≥ 1 ms keeps it below 2^36.
+        // 1/τ in Q16 from τ in ns: 2^16 · 10^9 / τ; τ ≥ 1 ms keeps it below 2^26.
         let inv = |d: Duration| {
             let n = d.nanos().max(1_000_000);
-            (65_536_000_000_000i64 + n / 2) / n
+            ((65_536_000_000_000i64 + n / 2) / n) as u32
         };
         Self {
             p,
@@ -108,7 +109,8 @@ impl RestBias {
 
     /// The bias estimate b̂ rounded to [`Rate`].
     pub fn bias(&self) -> Vec3<Rate> {
-        Vec3::<Rate>::from_bits(self.bias.map(|b| sat32(round_shift(b, GUARD))))
+        // |b̂| < 2^51 (see `low_pass`): the rounded value fits i32, sat32 only documents it.
+        Vec3::<Rate>::from_bits(self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)))
     }
 
     /// Takes sample k (interval `dt`, in Q32 seconds `dt_q`); returns b̂_k.
@@ -147,39 +149,45 @@ impl RestBias {
     }
 }
 
-/// k = min(dt · (1/τ), 1) in Q30: Q32 × Q16 = Q48, >> 18. dt < 2^32 and 1/τ < 2^36
-/// would overflow only for τ < 16 µs, excluded by `new`'s 1 ms floor (2^26·2^32=2^58).
-fn gain_q30(dt_q: u32, inv_tau_q16: i64) -> i64 {
-    round_shift(dt_q as i64 * inv_tau_q16, 18).min(1 << 30)
+/// k = min(dt · (1/τ), 1) in Q30: Q32 × Q16 = Q48, >> 18; one 32 × 32-bit product
+/// (dt < 2^32, 1/τ < 2^26).
+fn gain_q30(dt_q: u32, inv_tau_q16: u32) -> i64 {
+    (((mul_u32(dt_q, inv_tau_q16) + (1 << 17)) >> 18) as i64).min(1 << 30)
 }
 
-/// x += k (target − x), k in Q30 in [0, 1]; states < 2^52 in magnitude.
+/// x += k (target − x), k in Q30 in [0, 1].
+///
+/// Bounds that make plain arithmetic exact: every target is a raw i32 with GUARD = 20
+/// bits appended, so |target| < 2^51; x starts at a target (or 0) and each step moves it
+/// a fraction k ≤ 1 of the way to the next one, so it stays inside their range and
+/// |target − x| < 2^52 — no saturation is needed anywhere.
 fn low_pass(x: &mut [i64; 3], target: [i64; 3], k: i64) {
     for i in 0..3 {
-        let d = target[i].saturating_sub(x[i]);
-        x[i] = x[i].saturating_add(mul_q30_wide(d, k));
+        x[i] += mul_q30_wide(target[i] - x[i], k);
     }
 }
 
-/// round(x · k / 2^30) for |x| < 2^62 and 0 ≤ k ≤ 2^30, with two 32×32 products:
-/// x = hi·2^30 + lo, so x·k/2^30 = hi·k + lo·k/2^30 (hi·k < 2^62, lo·k < 2^60).
+/// round(x · k / 2^30) for |x| < 2^52 and 0 ≤ k ≤ 2^30, with two 32 × 32-bit products:
+/// x = hi·2^30 + lo (|hi| < 2^22, 0 ≤ lo < 2^30), so x·k/2^30 = hi·k + lo·k/2^30.
 fn mul_q30_wide(x: i64, k: i64) -> i64 {
-    let hi = x >> 30;
-    let lo = x & ((1 << 30) - 1);
-    (hi * k).saturating_add(round_shift(lo * k, 30))
+    let hi = (x >> 30) as i32;
+    let lo = (x & ((1 << 30) - 1)) as i32;
+    let k = k as i32;
+    mul_i32(hi, k) + ((mul_i32(lo, k) + (1 << 29)) >> 30)
 }
 
-/// |a − b| < threshold (Euclidean), with a, b in guarded units and the threshold in
-/// the unguarded format's raw bits.
+/// |a − b| < threshold (Euclidean), with a, b in guarded units (|a − b| < 2^52, see
+/// [`low_pass`]) and the threshold in the unguarded format's raw bits.
 fn below(a: [i64; 3], b: [i64; 3], threshold: i32) -> bool {
-    let th = threshold.max(0) as u64;
-    let d = [0, 1, 2].map(|i| (a[i].saturating_sub(b[i]) >> GUARD).unsigned_abs());
-    // Any component at or above the threshold decides alone; otherwise each square is
-    // below th² ≤ 2^62 and the sum of three fits u64.
-    if d.iter().any(|&v| v >= th) {
+    let th = threshold.max(0) as u32;
+    let d = [0, 1, 2].map(|i| ((a[i] - b[i]) >> GUARD).unsigned_abs());
+    // Any component at or above the threshold decides alone; otherwise each is below
+    // th < 2^31, its square one 32 × 32-bit product below 2^62, and three sum in u64.
+    if d.iter().any(|&v| v >= th as u64) {
         return false;
     }
-    d.iter().map(|&v| v * v).sum::<u64>() < th * th
+    let sq = |v: u64| mul_u32(v as u32, v as u32);
+    sq(d[0]) + sq(d[1]) + sq(d[2]) < mul_u32(th, th)
 }
 
 #[cfg(test)]
@@ -233,8 +241,9 @@ mod tests {
     #[test]
     fn wide_multiply_is_exact() {
         for &(x, k) in &[
-            (1i64 << 61, 1i64 << 30),
-            (-(1i64 << 61) + 12345, 3),
+            (1i64 << 51, 1i64 << 30),
+            (-(1i64 << 51) + 12345, 3),
+            ((1i64 << 51) - 1, 1 << 30),
             (987654321, 1 << 29),
         ] {
             let want = ((x as i128 * k as i128) as f64 / 2f64.powi(30)).round() as i64;

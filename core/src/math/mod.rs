@@ -9,6 +9,7 @@ pub mod q;
 pub mod quat;
 pub mod trig;
 pub mod vec3;
+pub mod wide;
 
 pub use mat3::Mat3;
 pub use q::{Accel, Gauss, Rate, Secs, Q30};

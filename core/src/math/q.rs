@@ -16,6 +16,8 @@
 
 use fixed::types::{I12F20, I2F30, I7F25, I9F23, U0F32};
 
+use super::wide::{mul_i32, mul_u32};
+
 /// Unit-range values, [−2, 2) with resolution 2⁻³⁰.
 pub type Q30 = I2F30;
 /// Angular velocity in rad/s, [−64, 64) with resolution 2⁻²⁵ rad/s.
@@ -174,10 +176,14 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
     let three = 3 * ONE_Q30;
     let mut i = 0;
     while i < 3 {
-        // y ≤ 1.03·2^30, u < 2^32: y² >> 30 < 2^31, u·(y²>>30) < 2^63 — no overflow.
-        let y2 = round_shift(y * y, 30);
-        let t = round_shift(u * y2, 30);
-        y = round_shift(y * (three - t), 31);
+        // y ≤ 1.03·2^30 and u < 2^32, all positive: y² >> 30 < 2^31, u·(y²>>30) < 2^63,
+        // and 3 − u·y² ∈ (0, 2^32) since the seed is within 1.5·10⁻³ and each step only
+        // shrinks the error — so every product is one u32 × u32 multiply and no rounding
+        // add can overflow.
+        let m = |a: i64, b: i64| mul_u32(a as u32, b as u32) as i64;
+        let y2 = (m(y, y) + (1 << 29)) >> 30;
+        let t = (m(u, y2) + (1 << 29)) >> 30;
+        y = (m(y, three - t) + (1 << 30)) >> 31;
         i += 1;
     }
     // x = u · 2^(shift − frac + 30)... in real terms: value(x) = u_real · 2^(shift+30−frac)
@@ -206,12 +212,13 @@ const fn round_shift_or_id(x: i64, s: u32) -> i64 {
 /// nearest and saturating to i32. |v·m| < 2⁶² always, so the product is exact in i64.
 #[inline]
 pub fn scale_by(v: i32, m: i32, e: i32) -> i32 {
-    let p = v as i64 * m as i64;
+    let p = mul_i32(v, m);
     let s = 30 - e;
     if s >= 63 {
         0
     } else if s > 0 {
-        sat32(round_shift(p, s as u32))
+        // |p| < 2^62 and the rounding bias ≤ 2^61: the add cannot overflow.
+        sat32((p + (1 << (s - 1))) >> s)
     } else if s == 0 {
         sat32(p)
     } else {

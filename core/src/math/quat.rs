@@ -14,6 +14,7 @@ use super::mat3::Mat3;
 use super::q::{round_shift, sat32, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
+use super::wide::mul_i32;
 
 /// A unit quaternion [w, x, y, z] in Q30.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,19 +128,34 @@ impl Quat {
     /// The Hamilton product as raw Q30 components in i64, before renormalisation: each
     /// component is a sum of four Q60 products (< 2⁶² by the unit-norm invariant),
     /// rounded once.
+    ///
+    /// Every product is of two i32 (one SMULL/SMLAL on a Cortex-M4) and the sums and the
+    /// rounding bias are plain wrapping adds: by the invariant (|component| ≤ 1 + 2⁻²⁰)
+    /// the four products sum to below 4.0001·2⁶⁰ < 2⁶³, so nothing wraps, and the
+    /// saturating forms would only cost instructions.
     #[inline(always)]
     pub(crate) fn mul_unnormalized(self, o: Self) -> [i64; 4] {
-        let (a, b) = (
-            self.to_bits().map(|v| v as i64),
-            o.to_bits().map(|v| v as i64),
-        );
+        let (a, b) = (self.to_bits(), o.to_bits());
+        let p = |i: usize, j: usize| mul_i32(a[i], b[j]);
+        let r = |v: i64| v.wrapping_add(1 << 29) >> 30;
         [
-            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+            r(p(0, 0)
+                .wrapping_sub(p(1, 1))
+                .wrapping_sub(p(2, 2))
+                .wrapping_sub(p(3, 3))),
+            r(p(0, 1)
+                .wrapping_add(p(1, 0))
+                .wrapping_add(p(2, 3))
+                .wrapping_sub(p(3, 2))),
+            r(p(0, 2)
+                .wrapping_sub(p(1, 3))
+                .wrapping_add(p(2, 0))
+                .wrapping_add(p(3, 1))),
+            r(p(0, 3)
+                .wrapping_add(p(1, 2))
+                .wrapping_sub(p(2, 1))
+                .wrapping_add(p(3, 0))),
         ]
-        .map(|v| round_shift(v, 30))
     }
 
     /// Rotates a vector of any Q format: q ⊗ [0, v] ⊗ q*, saturating at the format range.
@@ -181,11 +197,13 @@ impl Quat {
     /// R(q)ᵀ ẑ: the world's up direction seen in the rotated (camera) frame, the third
     /// row of R(q) — what an accelerometer at rest measures, normalised.
     pub fn up_in_body(self) -> Vec3<Q30> {
-        let [w, x, y, z] = self.to_bits().map(|v| v as i64);
+        let [w, x, y, z] = self.to_bits();
+        // Sums of two products of near-unit components (< 2^62): plain adds.
+        let r = |p: i64| (p + (1 << 28)) >> 29;
         Vec3::from_bits([
-            sat32(round_shift(x * z - w * y, 29)),
-            sat32(round_shift(y * z + w * x, 29)),
-            sat32(ONE_Q30 - round_shift(x * x + y * y, 29)),
+            sat32(r(mul_i32(x, z) - mul_i32(w, y))),
+            sat32(r(mul_i32(y, z) + mul_i32(w, x))),
+            sat32(ONE_Q30 - r(mul_i32(x, x) + mul_i32(y, y))),
         ])
     }
 
@@ -238,18 +256,31 @@ impl Quat {
             return Self::exp(Vec3::from_bits(d30.map(|v| v as i32)));
         }
         let (c, s) = cos_sinc(t);
-        let mut v = [0i64; 3];
+        let s = s as i32;
+        let mut v = [0i32; 3];
         for i in 0..3 {
             // δ·s at Q58: integer part (Q30) · s (Q30) = Q60 → >> 2, plus the 28-bit
-            // fraction · s (< 2^58). |d30| ≤ 2^29 here (θ ≤ 0.5), so nothing overflows.
-            let hi = (d30[i] * s) >> 2;
-            let lo = ((delta[i] - (d30[i] << 28)) * s) >> 30;
+            // fraction · s (< 2^58) >> 30. θ ≤ 0.5 here, so |d30| ≤ 2^29 and
+            // 0 ≤ δ − d30·2^28 < 2^28: both products are of two i32, the sum with the
+            // remainder (< 2^28) is below 2^58, and the bits above Q30 (|·| ≤ 2^29) fit
+            // i32.
+            let hi = mul_i32(d30[i] as i32, s) >> 2;
+            let lo = mul_i32((delta[i] - (d30[i] << 28)) as i32, s) >> 30;
             let acc = hi + lo + residual[i];
             let bits = acc >> 28;
             residual[i] = acc - (bits << 28);
-            v[i] = bits;
+            v[i] = bits as i32;
         }
-        Self::renormalize_raw([c, v[0], v[1], v[2]])
+        // Not renormalised: c² + |v|² = cos² + sin² to a few Q30 units, and the caller's
+        // product q ⊗ exp(δ) is renormalised anyway (one Newton step, which restores the
+        // norm whatever the factors' norms within 2⁻¹⁶; the direction is untouched by a
+        // common scale).
+        Self {
+            w: c as i32,
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        }
     }
 
     /// log(q): the half-angle vector δ (rad, Q30) with exp(δ) = ±q, taken on the
@@ -333,28 +364,43 @@ impl Quat {
     /// Renormalises a near-unit quaternion (raw Q30 in i64): one Newton step
     /// r = (3 − |q|²)/2 when ||q|² − 1| < 2⁻¹⁶ (error (3/8)(|q|² − 1)² < 2⁻³³), the general
     /// path otherwise. Falls back to the identity only for the zero quaternion.
+    #[inline]
     pub fn renormalize_raw(q: [i64; 4]) -> Self {
         // With every |c| ≤ 1.25 (in Q30) the sum of squares is < 6.25·2^60 < 2^63.
         let fits = q.iter().all(|c| c.unsigned_abs() <= (1 << 30) + (1 << 28));
         if fits {
-            // The components fit i32 here: the squares and the scaling below are
-            // 32 × 32-bit products (one instruction on a Cortex-M3/M4).
-            let q32 = q.map(|c| c as i32 as i64);
-            let n: i64 = q32.iter().map(|c| c * c).sum();
-            let one60 = 1i64 << 60;
-            if (n - one60).unsigned_abs() < (1 << 44) {
-                // |3·2^60 − n| < 2^62: r ≈ 2^30 fits i32.
-                let r = round_shift(3 * one60 - n, 31) as i32 as i64; // Q30 of (3 − n)/2
-                let s = |c: i64| sat32(round_shift(c * r, 30));
-                return Self {
-                    w: s(q32[0]),
-                    x: s(q32[1]),
-                    y: s(q32[2]),
-                    z: s(q32[3]),
-                };
+            if let Some(r) = Self::newton_step(q.map(|c| c as i32)) {
+                return r;
             }
         }
         Self::normalize_raw(q).unwrap_or(Self::IDENTITY)
+    }
+
+    /// The one-Newton-step renormalisation of components |c| ≤ 1.25 (Q30), or `None` when
+    /// ||q|² − 1| ≥ 2⁻¹⁶ (the step would not be exact to 2⁻³³).
+    ///
+    /// Only 32 × 32-bit products (one instruction each on a Cortex-M3/M4) and plain adds:
+    /// Σc² < 6.25·2⁶⁰ cannot wrap, and inside the window r = (3 − |q|²)/2 is within
+    /// 2⁻¹⁷ of 1, so |c·r| < 1.26·2⁶⁰ and the rounded c·r/2³⁰ fits i32 without a clamp.
+    #[inline(always)]
+    fn newton_step(q: [i32; 4]) -> Option<Self> {
+        let n = mul_i32(q[0], q[0])
+            .wrapping_add(mul_i32(q[1], q[1]))
+            .wrapping_add(mul_i32(q[2], q[2]))
+            .wrapping_add(mul_i32(q[3], q[3]));
+        let one60 = 1i64 << 60;
+        if (n - one60).unsigned_abs() >= (1 << 44) {
+            return None;
+        }
+        // Q30 of (3 − n)/2: |3·2^60 − n| < 2^62, and the result is 2^30 ± 2^13.
+        let r = ((3 * one60 - n + (1 << 30)) >> 31) as i32;
+        let s = |c: i32| (mul_i32(c, r).wrapping_add(1 << 29) >> 30) as i32;
+        Some(Self {
+            w: s(q[0]),
+            x: s(q[1]),
+            y: s(q[2]),
+            z: s(q[3]),
+        })
     }
 }
 
@@ -368,31 +414,41 @@ impl core::ops::Mul for Quat {
 /// (cos θ, sin θ / θ) in Q30 from θ² in Q30 (θ ≤ 0.5): Taylor series by Horner with
 /// reciprocal constants, no division; two terms below θ = 2⁻⁷ (error < 2⁻⁴⁴), five up to
 /// θ = 0.5 (error < 3·10⁻¹¹).
+///
+/// θ² ≤ 2²⁸ and every Horner factor is in [0, 2³⁰], so each product is one 32 × 32-bit
+/// multiply and every intermediate fits i32 (no saturation can be needed).
 #[inline(always)]
 fn cos_sinc(t: i64) -> (i64, i64) {
-    let m = |a: i64, b: i64| round_shift(a * b, 30);
-    if t < SMALL_T {
+    let t = t.clamp(0, LARGE_T) as i32;
+    let m = |a: i32, b: i64| ((mul_i32(a, b as i32) + (1 << 29)) >> 30) as i32;
+    let one = ONE_Q30 as i32;
+    if (t as i64) < SMALL_T {
         return (
-            ONE_Q30 - m(m(t, INV2), ONE_Q30 - m(t, INV12)),
-            ONE_Q30 - m(t, INV6),
+            (one - m(m(t, INV2), (one - m(t, INV12)) as i64)) as i64,
+            (one - m(t, INV6)) as i64,
         );
     }
-    let c4 = ONE_Q30 - m(t, INV90);
-    let c3 = ONE_Q30 - m(m(t, INV56), c4);
-    let c2 = ONE_Q30 - m(m(t, INV30), c3);
-    let c1 = ONE_Q30 - m(m(t, INV12), c2);
-    let s3 = ONE_Q30 - m(t, INV72);
-    let s2 = ONE_Q30 - m(m(t, INV42), s3);
-    let s1 = ONE_Q30 - m(m(t, INV20), s2);
-    (ONE_Q30 - m(m(t, INV2), c1), ONE_Q30 - m(m(t, INV6), s1))
+    let c4 = one - m(t, INV90);
+    let c3 = one - m(m(t, INV56), c4 as i64);
+    let c2 = one - m(m(t, INV30), c3 as i64);
+    let c1 = one - m(m(t, INV12), c2 as i64);
+    let s3 = one - m(t, INV72);
+    let s2 = one - m(m(t, INV42), s3 as i64);
+    let s1 = one - m(m(t, INV20), s2 as i64);
+    (
+        (one - m(m(t, INV2), c1 as i64)) as i64,
+        (one - m(m(t, INV6), s1 as i64)) as i64,
+    )
 }
 
-/// θ² = Σ d² of Q30 components given in i64 (|d| < 2³²), returned in Q30 (i64).
+/// θ² = Σ d² of Q30 components given in i64 (each within the i32 range), returned in
+/// Q30 (i64).
 #[inline(always)]
 fn theta2_q30(d: [i64; 3]) -> i64 {
-    // The inputs come from i32 values, so each square is ≤ 2^62 and fits; each is
-    // shifted to Q30 before the sum, which therefore cannot overflow either.
-    round_shift(d[0] * d[0], 30) + round_shift(d[1] * d[1], 30) + round_shift(d[2] * d[2], 30)
+    // Each square of an i32 is ≤ 2^62 and is shifted to Q30 (≤ 2^32) before the sum of
+    // three, which therefore cannot overflow: plain adds.
+    let sq = |v: i64| (mul_i32(sat32(v), sat32(v)) + (1 << 29)) >> 30;
+    sq(d[0]) + sq(d[1]) + sq(d[2])
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@ use fixed::FixedI32;
 use super::q::{round_shift, sat32, Q30};
 #[allow(unused_imports)] // used by the doc links above
 use super::q::{Accel, Rate};
+use super::wide::mul_i32;
 
 /// A 3-vector; `T` is its Q format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -117,15 +118,14 @@ impl Vec3<Q30> {
 
     /// Cross product of two Q30 vectors, Q30 result (rounded, saturated).
     pub fn cross(self, o: Self) -> Self {
-        let a = self.to_bits().map(|v| v as i64);
-        let b = o.to_bits().map(|v| v as i64);
-        // Each difference of two products of i32 is below 2^63 in magnitude.
-        let c = |p: i64, q: i64| sat32(round_shift(p.saturating_sub(q), 30));
-        Self::from_bits([
-            c(a[1] * b[2], a[2] * b[1]),
-            c(a[2] * b[0], a[0] * b[2]),
-            c(a[0] * b[1], a[1] * b[0]),
-        ])
+        let (a, b) = (self.to_bits(), o.to_bits());
+        // Each product of two i32 is at most 2^62 in magnitude, so the difference of two
+        // and the rounding bias stay below 2^63: plain arithmetic, one saturation at the
+        // end (which only bites for vectors far from unit length).
+        let c = |i: usize, j: usize| {
+            sat32((mul_i32(a[i], b[j]) - mul_i32(a[j], b[i]) + (1 << 29)) >> 30)
+        };
+        Self::from_bits([c(1, 2), c(2, 0), c(0, 1)])
     }
 }
 
@@ -146,7 +146,9 @@ pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     } else {
         v.map(|c| c << (-s))
     };
-    let n = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+    // |b| ≤ 2^30 fits i32: three 32 × 32-bit squares.
+    let sq = |c: i64| mul_i32(c as i32, c as i32);
+    let n = sq(b[0]) + sq(b[1]) + sq(b[2]);
     let (mant, e) = super::q::inv_sqrt(n, 60)?;
     Some(b.map(|c| super::q::scale_by(c as i32, mant, e)))
 }

@@ -1,0 +1,113 @@
+//! Exact 32 × 32 → 64-bit products, the widest multiply a Cortex-M executes natively.
+//!
+//! A Cortex-M3/M4 forms a 64-bit product of two 32-bit registers in one instruction
+//! (SMULL/UMULL, or SMLAL/UMLAL with the accumulation); the compiler emits it whenever
+//! both i64 operands are sign- (zero-) extended i32 (u32), which is what these helpers
+//! spell out. Armv6-M (Cortex-M0/M0+) only has MULS, 32 × 32 → low 32 bits, and the
+//! compiler's i64 product calls `__aeabi_lmul`, the general 64 × 64-bit routine. There the
+//! helpers split each factor into 16-bit halves, a = a₁·2¹⁶ + a₀, and add the four partial
+//! products, each of which MULS forms exactly:
+//!
+//! ```text
+//! a·b = a₁b₁·2³² + (a₁b₀ + a₀b₁)·2¹⁶ + a₀b₀
+//! ```
+//!
+//! Both forms return the same exact value; only the instruction count differs. The
+//! `armv6m` cfg is set by core's build.rs from the target name (stable Rust exposes no
+//! cfg for the Arm architecture version).
+
+/// a · b exactly, for any i32 (|a·b| ≤ 2⁶²).
+#[inline(always)]
+pub const fn mul_i32(a: i32, b: i32) -> i64 {
+    #[cfg(armv6m)]
+    {
+        mul_i32_halves(a, b)
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b as i64
+    }
+}
+
+/// a · b exactly, for any u32 (a·b < 2⁶⁴).
+#[inline(always)]
+pub const fn mul_u32(a: u32, b: u32) -> u64 {
+    #[cfg(armv6m)]
+    {
+        mul_u32_halves(a, b)
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as u64 * b as u64
+    }
+}
+
+/// a · b exactly for an i32 `a` and a u32 `b` (|a·b| < 2⁶³): b read as i32 is
+/// b − 2³² when b ≥ 2³¹, so a·b = a·(b as i32) + a·2³² in that case.
+#[inline(always)]
+pub const fn mul_i32_u32(a: i32, b: u32) -> i64 {
+    let p = mul_i32(a, b as i32);
+    if b >> 31 != 0 {
+        p + ((a as i64) << 32)
+    } else {
+        p
+    }
+}
+
+/// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
+/// host tests check it).
+#[inline(always)]
+pub const fn mul_i32_halves(a: i32, b: i32) -> i64 {
+    // a₁ = a >> 16 ∈ [−2¹⁵, 2¹⁵), a₀ = a & 0xFFFF ∈ [0, 2¹⁶): a₀b₀ < 2³² fits u32;
+    // |a₁b₀|, |a₀b₁| ≤ 2¹⁵(2¹⁶ − 1) < 2³¹ and |a₁b₁| ≤ 2³⁰ fit i32.
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    let (b1, b0) = (b >> 16, b & 0xFFFF);
+    let low = (a0 as u32).wrapping_mul(b0 as u32) as i64;
+    let mid = (a1 * b0) as i64 + (a0 * b1) as i64;
+    (((a1 * b1) as i64) << 32) + (mid << 16) + low
+}
+
+/// [`mul_u32`] from 16-bit halves (the Armv6-M form).
+#[inline(always)]
+pub const fn mul_u32_halves(a: u32, b: u32) -> u64 {
+    // Every partial product of 16-bit halves is below 2³²; the middle sum of two is
+    // below 2³³, so it is added in u64.
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    let (b1, b0) = (b >> 16, b & 0xFFFF);
+    let mid = (a1 * b0) as u64 + (a0 * b1) as u64;
+    (((a1 * b1) as u64) << 32) + (mid << 16) + (a0 * b0) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn products_are_exact_at_the_extremes() {
+        let vals = [
+            i32::MIN,
+            i32::MIN + 1,
+            -65_537,
+            -65_536,
+            -1,
+            0,
+            1,
+            65_535,
+            65_536,
+            1 << 30,
+            i32::MAX,
+        ];
+        for &a in &vals {
+            for &b in &vals {
+                let want = a as i128 * b as i128;
+                assert_eq!(mul_i32(a, b) as i128, want, "{a}·{b}");
+                assert_eq!(mul_i32_halves(a, b) as i128, want, "{a}·{b}");
+                let (ua, ub) = (a as u32, b as u32);
+                let want = ua as u128 * ub as u128;
+                assert_eq!(mul_u32(ua, ub) as u128, want);
+                assert_eq!(mul_u32_halves(ua, ub) as u128, want);
+                assert_eq!(mul_i32_u32(a, ub) as i128, a as i128 * ub as i128);
+            }
+        }
+    }
+}
