@@ -22,6 +22,8 @@
 //! values with a split 64 × 32 product. The reciprocal 1/s is formed once per row to 31 significant
 //! bits by one u64 division of the normalised s.
 
+use crate::math::wide::{mul_i32, mul_i32_u32, mul_u32};
+
 /// Fraction bits of b̂ (Rate Q25 + 20 guard bits).
 pub const BIAS_FRAC: u32 = 45;
 /// Fraction bits of p, v and w.
@@ -33,8 +35,17 @@ const ONE_P: i32 = 1 << P_FRAC;
 #[inline(always)]
 pub fn mul_q30(a: i64, b: i64) -> i64 {
     let hi = a >> 30;
-    let lo = a & ((1 << 30) - 1);
-    (hi * b).saturating_add((lo * b + (1 << 29)) >> 30)
+    let lo = (a & ((1 << 30) - 1)) as i32;
+    // The bias states and innovations are far below 2^61 (b̂ is clipped to 2^40), so hi
+    // fits i32 and hi·b is one 32 × 32-bit product; the wide form covers any other state.
+    let b32 = b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+    let high = if hi == hi as i32 as i64 && b == b32 as i64 {
+        mul_i32(hi as i32, b32)
+    } else {
+        hi.saturating_mul(b)
+    };
+    // |lo·b| < 2^61: the rounding add is safe.
+    high.saturating_add((mul_i32(lo, b32) + (1 << 29)) >> 30)
 }
 
 /// 2⁶²/t for t in [2³¹, 2³²) (that is 2³⁰/τ with τ = t/2³² in [½, 1)), by Newton's
@@ -47,10 +58,11 @@ pub fn recip_q30(t: u64) -> u64 {
                                              // x₀ = 2.9142 − 2τ in Q30: 2.9142·2^30 = 3_129_091_719.
     let mut x = 3_129_091_719u64 - (t >> 1);
     for _ in 0..3 {
-        // τx: Q32 × Q30 = Q62 → Q30 (< 2^31: τx ≈ 1); 2 − τx in Q30.
-        let tx = (t * x) >> 32;
+        // τx: Q32 × Q30 = Q62 → Q30 (< 2^31: τx ≈ 1); 2 − τx in Q30. t, x and e are
+        // below 2^32, so each product is one u32 × u32 multiply.
+        let tx = mul_u32(t as u32, x as u32) >> 32;
         let e = (2u64 << 30).saturating_sub(tx);
-        x = (x * e) >> 30;
+        x = mul_u32(x as u32, e as u32) >> 30;
     }
     x
 }
@@ -105,16 +117,31 @@ impl BiasKf {
     /// One scalar measurement z = hᵀ b + noise of variance w·P₀: h in Q30, z in Q45,
     /// w in Q30 (> 0).
     pub fn update(&mut self, h: [i32; 3], z: i64, w: i64) {
+        let (g, s) = self.gain_terms(h, w);
+        let r = z.saturating_sub(self.project(h));
+        self.apply(g, s, r);
+    }
+
+    /// A row whose measurement is the current estimate (z = hᵀb̂, innovation zero): only
+    /// the covariance update p −= k gᵀ — bit for bit [`BiasKf::update`] with that z,
+    /// without forming hᵀb̂ twice.
+    pub fn update_covariance(&mut self, h: [i32; 3], w: i64) {
+        let (g, s) = self.gain_terms(h, w);
+        self.apply(g, s, 0);
+    }
+
+    /// g = p h (Q30) and s = hᵀg + w (Q30) of a row `h`.
+    fn gain_terms(&self, h: [i32; 3], w: i64) -> ([i32; 3], i64) {
         // g = p h: Q30 · Q30 → Q30; each product < 2^61. |g| ≤ ‖p‖·|h| stays below 2 for a
         // valid p and a unit row; the clamp keeps it an i32 whatever the state.
         let g: [i32; 3] = core::array::from_fn(|i| {
-            let s: i64 = (0..3).map(|j| self.p[i][j] as i64 * h[j] as i64).sum();
+            let s = mul_i32(self.p[i][0], h[0])
+                + mul_i32(self.p[i][1], h[1])
+                + mul_i32(self.p[i][2], h[2]);
             ((s + (1 << 29)) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32
         });
-        let hg: i64 = (0..3).map(|i| g[i] as i64 * h[i] as i64).sum::<i64>();
-        let s = ((hg + (1 << 29)) >> 30).saturating_add(w);
-        let r = z.saturating_sub(self.project(h));
-        self.apply(g, s, r);
+        let hg = mul_i32(g[0], h[0]) + mul_i32(g[1], h[1]) + mul_i32(g[2], h[2]);
+        (g, ((hg + (1 << 29)) >> 30).saturating_add(w))
     }
 
     /// The gain k = g/s, then b̂ += k r and p −= k gᵀ.
@@ -133,7 +160,7 @@ impl BiasKf {
         let m = recip_q30(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
         let k: [i32; 3] = core::array::from_fn(|i| {
-            let q = g[i] as i64 * m; // < 2^62
+            let q = mul_i32_u32(g[i], m as u32); // m ≤ 2^31: |q| < 2^62
             let q = if shift >= 63 {
                 0
             } else {
@@ -193,6 +220,14 @@ mod tests {
         a.update_axis(2, 12345678, ONE_P as i64 / 3);
         g.update([0, 0, 1 << 30], 12345678, ONE_P as i64 / 3);
         assert_eq!(a, g);
+        // A row measuring the estimate itself changes p only, as the general form does.
+        let h = [c, 0, d];
+        let (mut u, mut v) = (a, a);
+        u.update(h, a.project(h), ONE_P as i64 / 2);
+        v.update_covariance(h, ONE_P as i64 / 2);
+        assert_eq!(u, v);
+        assert_eq!(u.b, a.b);
+        assert_ne!(u.p, a.p);
     }
 
     #[test]

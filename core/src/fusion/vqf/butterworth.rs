@@ -17,8 +17,6 @@
 //! needed. Inputs are raw i32 values of any Q format; the output and the states carry
 //! [`GUARD`] = 20 more fraction bits.
 
-use crate::math::q::round_shift;
-
 use super::coeffs::Coef;
 
 /// Guard bits of the output and the states.
@@ -82,12 +80,6 @@ pub(crate) fn round_i128(x: i128, s: u32) -> i64 {
     } else {
         r as i64
     }
-}
-
-/// round(x / 2^s) for i64, s ≥ 1 (a re-export of the core's rounding shift).
-#[inline(always)]
-pub(crate) fn rs(x: i64, s: u32) -> i64 {
-    round_shift(x, s)
 }
 
 #[cfg(test)]

@@ -8,6 +8,8 @@
 //! "VQF: coefficients"): the two agree to the last bit except in the astronomically
 //! unlikely case that a value falls within an f64 rounding error of a grid midpoint.
 
+use crate::math::wide::{mul_i32, mul_u32};
+
 /// exp(x) for |x| ≤ 700 by halving the argument below 2⁻⁴ and a 14-term Taylor series,
 /// then squaring back (relative error a few 10⁻¹⁶ for the arguments used here).
 pub fn exp_f64(x: f64) -> f64 {
@@ -116,15 +118,21 @@ impl Coef {
     pub fn scale(self, a: i64) -> i64 {
         let m = self.m as i64;
         if self.e >= 32 {
-            let hi = a >> 32; // |hi| < 2^30
-            let lo = a & 0xFFFF_FFFF; // < 2^32
-                                      // hi·m < 2^61, lo·m < 2^63: a·m / 2^32 = hi·m + lo·m / 2^32.
-            let x = (hi * m).saturating_add((lo * m) >> 32);
+            // a = hi·2^32 + lo: |hi| < 2^30 and 0 ≤ lo < 2^32, and 0 ≤ m < 2^31, so both
+            // partial products are single 32 × 32-bit multiplies, |hi·m| < 2^61 and
+            // lo·m < 2^63: a·m / 2^32 = hi·m + lo·m / 2^32, |x| < 2^62, and neither the
+            // sum nor the rounding bias (< 2^62) can overflow.
+            let hi = (a >> 32) as i32;
+            let lo = a as u32;
+            let mu = self.m.max(0) as u32;
+            let x = mul_i32(hi, self.m) + (mul_u32(lo, mu) >> 32) as i64;
             let s = self.e - 32;
             if s == 0 {
                 x
+            } else if s < 63 {
+                (x + (1 << (s - 1))) >> s
             } else {
-                x.saturating_add(1 << (s - 1)) >> s
+                0
             }
         } else if self.e == 0 {
             a.saturating_mul(m)

@@ -33,8 +33,9 @@ use crate::time::Duration;
 
 use super::driver::{Correction, Fusion, FusionParams};
 use super::{FusionError, OrientationFilter, Update};
+use crate::math::wide::mul_i32_u32;
 use bias::{BiasKf, BIAS_FRAC, P_FRAC};
-use butterworth::{round_i128, Butterworth, GUARD};
+use butterworth::{Butterworth, GUARD};
 use heading::{Heading, HeadingCoeffs};
 use rest::{RestCoeffs, RestDetector};
 
@@ -407,9 +408,7 @@ impl VqfState {
             }
             // The vertical row measures the current estimate: no pull, but the vertical
             // uncertainty stays bounded, so the horizontal rows cannot move it.
-            let hv = r[2];
-            let zv = self.kf.project(hv);
-            self.kf.update(hv, zv, c.w_vertical);
+            self.kf.update_covariance(r[2], c.w_vertical);
         }
         self.kf.clamp(c.clip);
     }
@@ -453,7 +452,7 @@ impl VqfState {
                 q6 = qc.mul(q_pred);
                 // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
                 let th = qc.log().to_bits();
-                corr_rate = Some(th.map(|v| round_i128(v as i128 * c.inv_dt as i128, 16)));
+                corr_rate = Some(th.map(|v| scale_q16(v, c.inv_dt)));
             }
         }
         if flags.rest_bias || flags.motion_bias {
@@ -464,6 +463,16 @@ impl VqfState {
         }
         q6
     }
+}
+
+/// round(v · x / 2^16) for an i32 `v` and 0 ≤ x < 2^63, saturating: x = x₁·2^32 + x₀,
+/// v·x / 2^16 = v·x₁·2^16 + v·x₀ / 2^16 — two 32 × 32-bit products instead of an i128 one.
+fn scale_q16(v: i32, x: i64) -> i64 {
+    let (x1, x0) = ((x >> 32) as u32, x as u32);
+    let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16; // |v·x₀| < 2^63
+    mul_i32_u32(v, x1)
+        .saturating_mul(1 << 16)
+        .saturating_add(low)
 }
 
 /// The VQF-class filter: the shared driver with the VQF correction.
@@ -550,6 +559,23 @@ mod tests {
         let err = (0..3).map(|i| (up[i] - an[i]).abs()).fold(0.0, f64::max);
         assert!(err < 1e-3, "{up:?}");
         assert!(f.correction().rest_detected());
+    }
+
+    #[test]
+    fn the_split_rate_product_is_the_wide_one() {
+        for &v in &[0, 1, -1, 12_345, -987_654, i32::MAX, i32::MIN] {
+            for &x in &[0i64, 1, 3_000 << 32, (1 << 42) + 12_345, i64::MAX] {
+                let wide = (v as i128 * x as i128 + (1 << 15)) >> 16;
+                let want = wide.clamp(i64::MIN as i128, i64::MAX as i128) as i64;
+                let got = scale_q16(v, x);
+                // Exact wherever the result fits; saturated (to within the rounding of
+                // the low part) where it does not.
+                assert!((got as i128 - want as i128).abs() <= 1 << 16, "{v}·{x}");
+                if wide.abs() < 1 << 62 {
+                    assert_eq!(got, want, "{v}·{x}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -8,8 +8,9 @@
 
 use crate::math::{Accel, Rate, Vec3};
 
-use super::butterworth::{rs, Butterworth, GUARD};
+use super::butterworth::{Butterworth, GUARD};
 use super::coeffs::Coef;
+use crate::math::wide::mul_u32;
 
 /// The detector's state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -43,10 +44,11 @@ fn step3(f: &mut [Butterworth; 3], x: [i32; 3], c: &RestCoeffs) -> u64 {
     for i in 0..3 {
         let y = f[i].step(x[i], c.b0, c.alpha);
         // |x − y| in raw units: < 2^32, so each square < 2^64 / 4 (three fit).
-        let d = (x[i] as i64 - rs(y, GUARD))
+        // |y| < 2^51.1 (the filter's bound), so the rounding add cannot overflow.
+        let d = (x[i] as i64 - ((y + (1 << (GUARD - 1))) >> GUARD))
             .unsigned_abs()
             .min(u32::MAX as u64 >> 1);
-        d2 += d * d;
+        d2 += mul_u32(d as u32, d as u32);
     }
     d2
 }
