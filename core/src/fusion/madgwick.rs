@@ -10,6 +10,7 @@
 
 use crate::imu::ImuSample;
 use crate::math::q::{round_shift, sat32};
+use crate::math::wide::mul_i32_u32;
 use crate::math::{Quat, Rate, Vec3, Q30};
 
 use super::driver::{Correction, Fusion};
@@ -141,15 +142,16 @@ impl Correction for MadgwickCorrection {
         // resolved to 2·10⁻⁸ relative. Rounding it to Q30 instead (a fraction of a unit
         // of a ~50 000-unit step, the same fraction at every step for a steady dt) would
         // lengthen every step alike: 10⁻⁵ relative, arcseconds within a minute.
-        let step = round_shift(self.p.beta.to_bits() as i64 * dt as i64, 17);
+        let step = round_shift(mul_i32_u32(self.p.beta.to_bits(), dt), 17);
         let qp = q_pred.to_bits();
         let gb = gn.to_bits();
         let mut r = [0i64; 4];
         for i in 0..4 {
-            let bits = if step < 1 << 32 {
+            let bits = if (0..1 << 32).contains(&step) {
                 // step (Q40) × ĝ (Q30) < 2^62; the bits below Q30 are carried to the
                 // next step (error feedback).
-                let acc = step * gb[i] as i64 + self.residual[i];
+                // 0 ≤ step < 2^32: one 32 × 32-bit product.
+                let acc = mul_i32_u32(gb[i], step as u32) + self.residual[i];
                 let bits = acc >> 40;
                 self.residual[i] = acc - (bits << 40);
                 bits

@@ -249,11 +249,13 @@ impl Quat {
     /// same way at every step. Angles above 0.5 rad (gaps, extreme rates) take the plain
     /// [`Quat::exp`] and clear the residual.
     pub fn exp_q58(delta: [i64; 3], residual: &mut [i64; 3]) -> Self {
-        let d30 = delta.map(|v| sat32(v >> 28) as i64);
-        let t = theta2_q30(d30);
+        let d30 = delta.map(|v| sat32(v >> 28));
+        // Each square of an i32 is ≤ 2^62, shifted to Q30 (≤ 2^32) before the sum of three.
+        let sq = |v: i32| (mul_i32(v, v) + (1 << 29)) >> 30;
+        let t = sq(d30[0]) + sq(d30[1]) + sq(d30[2]);
         if t > LARGE_T {
             *residual = [0; 3];
-            return Self::exp(Vec3::from_bits(d30.map(|v| v as i32)));
+            return Self::exp(Vec3::from_bits(d30));
         }
         let (c, s) = cos_sinc(t);
         let s = s as i32;
@@ -264,8 +266,8 @@ impl Quat {
             // 0 ≤ δ − d30·2^28 < 2^28: both products are of two i32, the sum with the
             // remainder (< 2^28) is below 2^58, and the bits above Q30 (|·| ≤ 2^29) fit
             // i32.
-            let hi = mul_i32(d30[i] as i32, s) >> 2;
-            let lo = mul_i32((delta[i] - (d30[i] << 28)) as i32, s) >> 30;
+            let hi = mul_i32(d30[i], s) >> 2;
+            let lo = mul_i32((delta[i] as i32) & ((1 << 28) - 1), s) >> 30;
             let acc = hi + lo + residual[i];
             let bits = acc >> 28;
             residual[i] = acc - (bits << 28);
@@ -349,10 +351,15 @@ impl Quat {
         } else {
             q.map(|c| c << (-s))
         };
-        // |b| < 2^30: Σb² < 2^62.
-        let n = b.iter().map(|c| c * c).sum::<i64>();
+        // |b| ≤ 2^30: Σb² ≤ 2^62, four 32 × 32-bit squares.
+        let sq = |c: i64| mul_i32(c as i32, c as i32);
+        let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);
         let (mant, e) = super::q::inv_sqrt(n, 60)?;
-        let r = b.map(|c| super::q::scale_by(c as i32, mant, e));
+        // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4]: 1/√ ∈ [1/2, 2], so the shift 30 − e
+        // of `scale_by` is one small positive number for all four components, formed once
+        // (|b·m| < 2^61: the rounding add is safe).
+        let s = (30 - e).clamp(1, 62) as u32;
+        let r = b.map(|c| sat32((mul_i32(c as i32, mant) + (1 << (s - 1))) >> s));
         Some(Self {
             w: r[0],
             x: r[1],
