@@ -130,31 +130,19 @@ impl Quat {
     /// rounded once.
     ///
     /// Every product is of two i32 (one SMULL/SMLAL on a Cortex-M4) and the sums and the
-    /// rounding bias are plain wrapping adds: by the invariant (|component| ≤ 1 + 2⁻²⁰)
-    /// the four products sum to below 4.0001·2⁶⁰ < 2⁶³, so nothing wraps, and the
+    /// rounding bias are plain adds: by the invariant (|component| ≤ 1 + 2⁻²⁰) the four
+    /// products sum to below 4.0001·2⁶⁰ < 2⁶³, so nothing can overflow, and the
     /// saturating forms would only cost instructions.
     #[inline(always)]
     pub(crate) fn mul_unnormalized(self, o: Self) -> [i64; 4] {
         let (a, b) = (self.to_bits(), o.to_bits());
         let p = |i: usize, j: usize| mul_i32(a[i], b[j]);
-        let r = |v: i64| v.wrapping_add(1 << 29) >> 30;
+        let r = |v: i64| (v + (1 << 29)) >> 30;
         [
-            r(p(0, 0)
-                .wrapping_sub(p(1, 1))
-                .wrapping_sub(p(2, 2))
-                .wrapping_sub(p(3, 3))),
-            r(p(0, 1)
-                .wrapping_add(p(1, 0))
-                .wrapping_add(p(2, 3))
-                .wrapping_sub(p(3, 2))),
-            r(p(0, 2)
-                .wrapping_sub(p(1, 3))
-                .wrapping_add(p(2, 0))
-                .wrapping_add(p(3, 1))),
-            r(p(0, 3)
-                .wrapping_add(p(1, 2))
-                .wrapping_sub(p(2, 1))
-                .wrapping_add(p(3, 0))),
+            r(p(0, 0) - p(1, 1) - p(2, 2) - p(3, 3)),
+            r(p(0, 1) + p(1, 0) + p(2, 3) - p(3, 2)),
+            r(p(0, 2) - p(1, 3) + p(2, 0) + p(3, 1)),
+            r(p(0, 3) + p(1, 2) - p(2, 1) + p(3, 0)),
         ]
     }
 
@@ -163,34 +151,62 @@ impl Quat {
     /// Uses v' = v + w t + u × t with t = 2 u × v (u the vector part): 15 products
     /// instead of the 24 of the two Hamilton products.
     pub fn rotate<F: LeEqU32>(self, v: Vec3<FixedI32<F>>) -> Vec3<FixedI32<F>> {
-        let u = [self.x as i64, self.y as i64, self.z as i64];
-        let w = self.w as i64;
-        let b = v.to_bits().map(|c| c as i64);
-        // |u| ≤ 1, |b| < 2^31: products < 2^61.
+        let u = [self.x, self.y, self.z];
+        let w = self.w;
+        let b = v.to_bits();
+        // |u| ≤ 1, |b| < 2^31: products < 2^61, their difference and the rounding bias
+        // below 2^62 (plain arithmetic).
+        let r29 = |p: i64| (p + (1 << 28)) >> 29;
         let t = [
-            round_shift(u[1] * b[2] - u[2] * b[1], 29),
-            round_shift(u[2] * b[0] - u[0] * b[2], 29),
-            round_shift(u[0] * b[1] - u[1] * b[0], 29),
+            r29(mul_i32(u[1], b[2]) - mul_i32(u[2], b[1])),
+            r29(mul_i32(u[2], b[0]) - mul_i32(u[0], b[2])),
+            r29(mul_i32(u[0], b[1]) - mul_i32(u[1], b[0])),
         ];
-        // |t| ≤ 2|v| < 2^32: products with Q30 < 2^62.
+        // |t| ≤ 2|v| < 2^32. When t fits i32 (every vector of less than half its format's
+        // range: unit vectors, specific force, rates) the second products are 32 × 32
+        // bits too; otherwise they are formed in i64 (< 2^62 with a Q30 factor).
+        let fits = t.iter().all(|&c| c == c as i32 as i64);
+        let p = |a: i32, c: i64| {
+            if fits {
+                mul_i32(a, c as i32)
+            } else {
+                a as i64 * c
+            }
+        };
+        let r30 = |x: i64| (x + (1 << 29)) >> 30;
+        let bb = b.map(|c| c as i64);
         let r = [
-            b[0] + round_shift(w * t[0] + u[1] * t[2] - u[2] * t[1], 30),
-            b[1] + round_shift(w * t[1] + u[2] * t[0] - u[0] * t[2], 30),
-            b[2] + round_shift(w * t[2] + u[0] * t[1] - u[1] * t[0], 30),
+            bb[0] + r30(p(w, t[0]) + p(u[1], t[2]) - p(u[2], t[1])),
+            bb[1] + r30(p(w, t[1]) + p(u[2], t[0]) - p(u[0], t[2])),
+            bb[2] + r30(p(w, t[2]) + p(u[0], t[1]) - p(u[1], t[0])),
         ];
         Vec3::from_bits(r.map(sat32))
     }
 
     /// The rotation matrix R(q) in Q30.
     pub fn to_mat3(self) -> Mat3 {
-        let [w, x, y, z] = self.to_bits().map(|v| v as i64);
-        // Entries: 1 − 2(a² + b²) or 2(ab ± cd); products in Q60, shifted by 29 for the 2.
-        let d = |p: i64| sat32(round_shift(p, 29));
-        let one = |p: i64| sat32(ONE_Q30 - round_shift(p, 29));
+        let [w, x, y, z] = self.to_bits();
+        let m = mul_i32;
+        // Entries: 1 − 2(a² + b²) or 2(ab ± cd); products in Q60 (sums of two < 2^62 by
+        // the unit norm), shifted by 29 for the 2.
+        let d = |p: i64| sat32((p + (1 << 28)) >> 29);
+        let one = |p: i64| sat32(ONE_Q30 - ((p + (1 << 28)) >> 29));
         Mat3::from_bits([
-            [one(y * y + z * z), d(x * y - w * z), d(x * z + w * y)],
-            [d(x * y + w * z), one(x * x + z * z), d(y * z - w * x)],
-            [d(x * z - w * y), d(y * z + w * x), one(x * x + y * y)],
+            [
+                one(m(y, y) + m(z, z)),
+                d(m(x, y) - m(w, z)),
+                d(m(x, z) + m(w, y)),
+            ],
+            [
+                d(m(x, y) + m(w, z)),
+                one(m(x, x) + m(z, z)),
+                d(m(y, z) - m(w, x)),
+            ],
+            [
+                d(m(x, z) - m(w, y)),
+                d(m(y, z) + m(w, x)),
+                one(m(x, x) + m(y, y)),
+            ],
         ])
     }
 

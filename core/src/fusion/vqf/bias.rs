@@ -177,7 +177,7 @@ impl BiasKf {
         for i in 0..3 {
             for j in i..3 {
                 // |k|, |g| < 2^31: the product < 2^62.
-                let d = (k[i] as i64 * g[j] as i64 + (1 << 29)) >> 30;
+                let d = (mul_i32(k[i], g[j]) + (1 << 29)) >> 30;
                 let v = (self.p[i][j] as i64 - d).clamp(-(ONE_P as i64), ONE_P as i64) as i32;
                 self.p[i][j] = v;
                 self.p[j][i] = v;
