@@ -372,11 +372,30 @@ fn demo_shows_the_error_fall_and_writes_the_report() {
         "lab/staircase.png",
         "lab/before/quiver.png",
         "lab/after/residual_row.png",
+        "stabilize/bell/spectrum.png",
+        "stabilize/gaussian/orientation.png",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("staircase.png") && html.contains("Diagnosis"));
+    // the stabilization step: the causal filter reduces the jitter within the crop
+    let bell = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("bell ") && l.contains("jitter above 1 Hz"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let db: f64 = bell
+        .split("): ")
+        .nth(1)
+        .unwrap()
+        .split(" dB")
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(db > 6.0, "{bell}");
+    assert!(bell.ends_with("crop violations 0"), "{bell}");
+    assert!(html.contains("Stabilization (10 % crop per side)"));
     // step 6: camera.toml's and the fitted model's residuals through the core's tables
     let rms = |line: &str, key: &str| -> f64 {
         let at = line.find(key).unwrap() + key.len();

@@ -14,7 +14,6 @@ use gyrowarp_core::smoother::HorizonLock;
 use gyrowarp_core::smoother::{BellParams, CropParams, Lookahead};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::Timeline;
-use gyrowarp_core::warp::MeshFit;
 use gyrowarp_sim::cli::common::Fusion;
 use gyrowarp_sim::cli::stabilize::virtual_path;
 use gyrowarp_sim::dataset::Dataset;
@@ -48,15 +47,7 @@ fn dataset_seed(s: Scenario, seed: u64) -> Dataset {
 }
 
 fn settings(smoother: Smoother) -> WarpSettings {
-    WarpSettings {
-        fusion: Fusion::Mahony,
-        rest_bias: true,
-        smoother,
-        crop: 0.1,
-        cell: 16,
-        fit: MeshFit::Balanced,
-        direction: ReadoutDirection::TopToBottom,
-    }
+    WarpSettings::stabilize(Fusion::Mahony, smoother)
 }
 
 fn measure(ds: &Dataset, smoother: Smoother) -> Metrics {

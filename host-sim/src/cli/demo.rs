@@ -2,7 +2,8 @@
 //! hover flight whose camera.toml hides effects (by default a 12 ms IMU–camera time
 //! offset, and a rolling-shutter readout of 18 ms that camera.toml calls global
 //! shutter), replay it through the fixed-point core, check the core against the
-//! independent f64 reference, then run the model lab (residuals, diagnose, fit, auto),
+//! independent f64 reference, stabilize it (the core's causal filter against the
+//! offline Gaussian, with the metrics and plots of `stabilize`), then run the model lab (residuals, diagnose, fit, auto),
 //! show the error fall — in the lab's f64 prediction and through the core's warp tables
 //! built from the fitted model (step 6 of the lab) — and write an HTML report with the
 //! plots. Everything goes to one
@@ -16,15 +17,19 @@ use clap::Args;
 use super::common::{progress, write_output, Fusion};
 use super::compare::compare_orientations;
 use super::lab::{diagnosis_text, residual_breakdown, staircase_plot, through_core_text};
+use super::stabilize::measure;
 use crate::core_run::{core_calibration, frame_orientations};
+use crate::export::{Smoother, WarpSettings};
 use crate::lab::auto::auto;
 use crate::lab::core_tables::{through_core, CoreOptions};
 use crate::lab::diagnose::{diagnose, DiagnoseOptions};
 use crate::lab::fit::{fit, FitOptions};
 use crate::lab::truth::true_model;
 use crate::lab::{LabData, LabEffect};
+use crate::metrics::plots as stabilize_plots;
 use crate::report::{plots, Html};
 use crate::simulate::{simulate, Scenario, SimConfig, TrackConfig};
+use gyrowarp_core::smoother::HorizonLock;
 
 /// The file that marks a folder as written by `demo`, so that a later run may replace
 /// it without touching anything else.
@@ -164,10 +169,55 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
     write_output(&json, &serde_json::to_string_pretty(&results)?, false)?;
     println!("   → {}", json.display());
 
+    println!(
+        "4. stabilize: the core's causal filter (bell, no latency) against the offline Gaussian"
+    );
+    let mut stab_rows = Vec::new();
+    let stab_dir = a.out.join("stabilize");
+    for smoother in [
+        Smoother::Bell {
+            lookahead: 0,
+            horizon: HorizonLock::Off,
+        },
+        Smoother::Gaussian { sigma: 0.5 },
+    ] {
+        let s = WarpSettings::stabilize(Fusion::Vqf, smoother);
+        let (m, series, _) = measure(&ds, &s, false)?;
+        println!(
+            "   {:<9} jitter above 1 Hz {:.3} deg/s (raw {:.3}): {:+.1} dB; latency {} frames; \
+             lag {:.2} deg; crop violations {}",
+            smoother.name(),
+            m.jitter_deg_s,
+            m.raw_jitter_deg_s,
+            m.jitter_reduction_db,
+            m.latency_frames,
+            m.lag_deg,
+            m.crop_violations
+        );
+        let dir = stab_dir.join(smoother.name());
+        stabilize_plots::write_all(
+            &dir,
+            &format!("demo ({}, crop 0.1)", smoother.name()),
+            &series,
+            false,
+        )?;
+        stab_rows.push(vec![
+            smoother.name().to_string(),
+            format!("{:.3}", m.jitter_deg_s),
+            format!("{:.3}", m.raw_jitter_deg_s),
+            format!("{:+.1}", m.jitter_reduction_db),
+            m.latency_frames.to_string(),
+            format!("{:.2}", m.lag_deg),
+            format!("{:.3}", m.stability),
+            m.crop_violations.to_string(),
+        ]);
+    }
+    println!("   plots → {}", stab_dir.display());
+
     // ---- the lab
     let floor = 2.0 * cfg.tracks.pixel_sigma;
     let data = LabData::new(&ds)?;
-    println!("4. lab residuals: how well camera.toml predicts the tracks");
+    println!("5. lab residuals: how well camera.toml predicts the tracks");
     let (before, pts) = residual_breakdown(&data, &ds.camera)?;
     let before_dir = a.out.join("lab").join("before");
     plots::residual_plots(
@@ -184,7 +234,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         before_dir.display()
     );
 
-    println!("5. lab diagnose: which effect is missing");
+    println!("6. lab diagnose: which effect is missing");
     let diag = diagnose(&data, &ds.camera, DiagnoseOptions::default())?;
     for c in diag.candidates.iter().take(3) {
         println!(
@@ -204,7 +254,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         .find(|c| c.observable && c.lab_effect().is_some_and(|e| !e.params().is_empty()))
         .and_then(|c| c.lab_effect())
         .unwrap_or(LabEffect::TimeOffset);
-    println!("6. lab fit --add {top}");
+    println!("7. lab fit --add {top}");
     let one = fit(&data, &ds.camera, &[top], FitOptions::default())?;
     println!(
         "   rms {:.3} → {:.3} px (held out {})",
@@ -214,7 +264,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
             .map_or("-".into(), |h| format!("{h:.3} px"))
     );
 
-    println!("7. lab auto: diagnose → add → fit until nothing significant is left");
+    println!("8. lab auto: diagnose → add → fit until nothing significant is left");
     let r = auto(&data, &ds.camera, |s| {
         if s.effect.is_empty() {
             println!("   start              rms {:.3} px", s.rms_px);
@@ -242,7 +292,7 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         model_path.display()
     );
 
-    println!("8. the fitted model in the core: the same residuals through the core's warp tables");
+    println!("9. the fitted model in the core: the same residuals through the core's warp tables");
     let strapdown = CoreOptions::default();
     let default_filter = CoreOptions {
         fusion: Fusion::Vqf,
@@ -325,6 +375,35 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
             })
             .collect::<Vec<_>>(),
     );
+    h.heading(2, "Stabilization (10 % crop per side)");
+    h.para(
+        "The core's causal non-linear filter (Bell et al. 2014, zero lookahead: the frame goes out \
+         as soon as its rows are read) against Karpenko et al.'s offline Gaussian (σ = 0.5 s, \
+         which needs the future), both under the crop guarantee. Jitter is the RMS angular \
+         velocity of the output view above 1 Hz.",
+    );
+    h.table(
+        &[
+            "smoother",
+            "jitter, deg/s",
+            "raw camera, deg/s",
+            "reduction, dB",
+            "latency, frames",
+            "lag, deg",
+            "stability",
+            "crop violations",
+        ],
+        &stab_rows,
+    );
+    for name in ["bell", "gaussian"] {
+        for (f, c) in [
+            ("orientation.png", "physical and virtual orientation"),
+            ("crop.png", "use of the crop margin"),
+            ("spectrum.png", "jitter spectrum before and after"),
+        ] {
+            h.image(&format!("stabilize/{name}/{f}"), &format!("{name}: {c}"));
+        }
+    }
     h.heading(2, "1. Residuals of camera.toml");
     h.para(&format!(
         "RMS {:.3} px over {} inlier pairs ({} outliers).",
@@ -420,6 +499,6 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
     );
     let page = a.out.join("report.html");
     write_output(&page, &h.finish("gyrowarp demo"), false)?;
-    println!("9. report → {}", page.display());
+    println!("10. report → {}", page.display());
     Ok(())
 }

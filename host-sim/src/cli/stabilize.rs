@@ -205,6 +205,35 @@ pub fn virtual_path(
     }
 }
 
+/// Runs a virtual camera over a recording and measures it: the metrics, their time
+/// series (for the plots) and the virtual path, one orientation per frame. The metrics
+/// are f64, on the core's own orientations (the same timeline every smoother sees).
+pub fn measure(
+    ds: &crate::dataset::Dataset,
+    s: &WarpSettings,
+    reference_twin: bool,
+) -> anyhow::Result<(metrics::Metrics, metrics::Series, Vec<UnitQuaternion<f64>>)> {
+    let path = virtual_path(ds, s, reference_twin)?;
+    let tl = core_timeline(ds, s)?;
+    let clock = reference::Calibration::from_camera_model(&ds.camera)?;
+    let orient = |t: f64| tl.orientation_at(clock.t_imu(t));
+    let cam = ref_camera(ds, s.direction);
+    let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).collect();
+    let fps = export::frame_period(&ds.frames).map_or(30.0, |p| 1.0 / p);
+    let (m, series) = metrics::compute(&Input {
+        camera: &cam,
+        margin: s.crop,
+        frames: &frames,
+        virtual_path: &path,
+        orientation: &orient,
+        latency_frames: s.smoother.latency_frames(fps),
+        cell: s.cell as usize,
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))
+    .context("a frame's rows are not covered by the IMU log")?;
+    Ok((m, series, path))
+}
+
 /// Runs `stabilize`.
 pub fn run(a: &StabilizeArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dir, a.model.as_deref())?;
@@ -224,24 +253,7 @@ pub fn run(a: &StabilizeArgs) -> anyhow::Result<()> {
         fit: MeshFit::Balanced,
         direction: ReadoutDirection::TopToBottom,
     };
-    let path = virtual_path(&ds, &s, a.reference)?;
-    let tl = core_timeline(&ds, &s)?;
-    let clock = reference::Calibration::from_camera_model(&ds.camera)?;
-    let orient = |t: f64| tl.orientation_at(clock.t_imu(t));
-    let cam = ref_camera(&ds, s.direction);
-    let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).collect();
-    let fps = export::frame_period(&ds.frames).map_or(30.0, |p| 1.0 / p);
-    let (m, series) = metrics::compute(&Input {
-        camera: &cam,
-        margin: s.crop,
-        frames: &frames,
-        virtual_path: &path,
-        orientation: &orient,
-        latency_frames: smoother.latency_frames(fps),
-        cell: a.cell as usize,
-    })
-    .map_err(|e| anyhow::anyhow!("{e}"))
-    .context("a frame's rows are not covered by the IMU log")?;
+    let (m, series, path) = measure(&ds, &s, a.reference)?;
     if let Some(out) = &a.out {
         let mut text = String::from("frame,t,w,x,y,z\n");
         for (f, q) in ds.frames.iter().zip(&path) {

@@ -103,6 +103,22 @@ pub struct WarpSettings {
     pub direction: ReadoutDirection,
 }
 
+impl WarpSettings {
+    /// The settings `stabilize` starts from: `fusion` with rest detection, `smoother` with
+    /// a 10 % crop per side, a balanced 16-px mesh, top-to-bottom readout.
+    pub fn stabilize(fusion: Fusion, smoother: Smoother) -> WarpSettings {
+        WarpSettings {
+            fusion,
+            rest_bias: true,
+            smoother,
+            crop: 0.1,
+            cell: 16,
+            fit: MeshFit::Balanced,
+            direction: ReadoutDirection::TopToBottom,
+        }
+    }
+}
+
 /// Streams the dataset through the core and calls `each` with every frame's mesh for
 /// which `want(index in frames.csv)` is true. Frames outside the IMU log are an error
 /// naming the frame.
