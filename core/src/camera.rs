@@ -261,6 +261,11 @@ impl Camera {
         self.k
     }
 
+    /// 2⁶⁰ / f_x and 2⁶⁰ / f_y for the raw [`Px`] focal lengths (1/f per px in Q44).
+    pub(crate) const fn inv_f_raw(&self) -> [i64; 2] {
+        self.inv_f
+    }
+
     /// The readout time.
     pub const fn readout_time(&self) -> Duration {
         self.readout

@@ -77,6 +77,16 @@ impl TimeMap {
         let drift = drift.clamp(i64::MIN as i128, i64::MAX as i128) as i64;
         t + Duration::from_nanos(drift) + self.time_offset
     }
+
+    /// The camera instant of IMU instant `t`: the inverse of [`Self::imu_time`],
+    /// t_cam = (t − offset)/(1 + ε) ≈ u − ε u with u = t − offset (the neglected ε² u is
+    /// below a nanosecond for any real drift over days).
+    pub fn camera_time(&self, t: Instant) -> Instant {
+        let u = t - self.time_offset;
+        let drift = (u.nanos() as i128 * self.clock_drift_q40 as i128) >> DRIFT_FRAC;
+        let drift = drift.clamp(i64::MIN as i128, i64::MAX as i128) as i64;
+        u - Duration::from_nanos(drift)
+    }
 }
 
 /// A ring of the last `N` (t_imu, orientation) entries, in increasing time.
@@ -150,6 +160,21 @@ impl<const N: usize> Timeline<N> {
         } else {
             b.get(i - a.len()).copied()
         }
+    }
+
+    /// The camera instants of the entries strictly between camera instants `a` and `b`,
+    /// oldest first, into `out`: how many, or `None` when more than `out` holds.
+    pub fn breakpoints(&self, a: Instant, b: Instant, out: &mut [Instant]) -> Option<usize> {
+        let (ia, ib) = (self.map.imu_time(a), self.map.imu_time(b));
+        let mut n = 0;
+        for (t, _) in self.ring.oldest_ordered() {
+            if *t <= ia || *t >= ib {
+                continue;
+            }
+            *out.get_mut(n)? = self.map.camera_time(*t);
+            n += 1;
+        }
+        Some(n)
     }
 
     /// The orientation at camera instant `t_cam`.

@@ -23,9 +23,12 @@ use gyrowarp_core::camera::{Camera, CameraConfig, CameraError};
 use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter};
 use gyrowarp_core::imu::{Calibration, ImuSample, RawSample};
 use gyrowarp_core::math::{Quat, Vec3, Q30};
-use gyrowarp_core::time::{Duration, Instant, TimerExtender32};
+use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
+use gyrowarp_core::time::{Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
-use gyrowarp_core::warp::{mesh, FrameWarp, MeshFit, MeshGrid, StripTable, Vertex};
+use gyrowarp_core::warp::{
+    fast, mesh, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
+};
 
 use crate::synthetic::{ConingParams, ConingStream};
 
@@ -79,23 +82,28 @@ pub const VQF: Region = region(8, "vqf", "update");
 pub const AHRS_MADGWICK: Region = region(9, "ahrs_madgwick_f32", "update");
 /// The `ahrs` crate's f32 `Mahony::update_imu` (the peer).
 pub const AHRS_MAHONY: Region = region(10, "ahrs_mahony_f32", "update");
-/// The per-frame set-up: the virtual orientation and [`FrameWarp::new`].
-pub const FRAME_SETUP: Region = region(16, "frame_setup", "frame");
-/// 32 strip homographies ([`StripTable::build`]).
+/// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
+/// lookups), shared by the strips and the fast mesh.
+pub const KNOTS: Region = region(22, "knots_33", "frame");
+/// 32 strip homographies, row times on the knots ([`StripTable::build_on_knots`]).
 pub const STRIPS: Region = region(17, "strips_32", "frame");
-/// The 16-px mesh, balanced fit (the default).
+/// 32 strip homographies, row times by the exact iteration ([`StripTable::build`]).
+pub const STRIPS_EXACT: Region = region(24, "strips_32_exact", "frame");
+/// The 16-px mesh on the knots ([`fast::build_on_knots`], `MeshFit::Fast`): the
+/// on-target default.
+pub const MESH_FAST: Region = region(23, "mesh_16px_fast", "frame");
+/// The 16-px mesh, exact vertices balanced by a solve per cell (`MeshFit::Balanced`).
 pub const MESH_BALANCED: Region = region(18, "mesh_16px_balanced", "frame");
 /// The 16-px mesh, exact fit.
 pub const MESH_EXACT: Region = region(19, "mesh_16px_exact", "frame");
-/// Hook: the smoother's per-frame step (core/src/smoother, another branch). Until it
-/// lands the virtual orientation is locked (the frame's own orientation, read in
-/// [`FRAME_SETUP`]) and this region is never opened.
+/// The smoother's per-frame step: the core's Bell et al. filter ([`Bell::update`], zero
+/// lookahead, 10 % crop per side), as `gyrowarp warp --smoother bell` runs it.
 pub const SMOOTHER: Region = region(20, "smoother", "frame");
-/// A whole frame: set-up + (smoother) + 32 strips + balanced 16-px mesh.
+/// A whole frame: smoother + knots + 32 strips + fast 16-px mesh.
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 18] = [
+pub const REGIONS: [Region; 20] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -108,9 +116,11 @@ pub const REGIONS: [Region; 18] = [
     VQF,
     AHRS_MADGWICK,
     AHRS_MAHONY,
-    FRAME_SETUP,
     SMOOTHER,
+    KNOTS,
     STRIPS,
+    STRIPS_EXACT,
+    MESH_FAST,
     MESH_BALANCED,
     MESH_EXACT,
     FRAME,
@@ -296,16 +306,26 @@ fn libm_sqrt(x: f64) -> f64 {
 pub struct FrameOutcome {
     /// Sum of the strip homographies' raw entries (a checksum).
     pub strips_sum: i64,
-    /// Sum of the balanced mesh's raw coordinates.
+    /// Sum of the fast mesh's raw coordinates.
+    pub fast_sum: i64,
+    /// Sum of the exact balanced mesh's raw coordinates.
     pub mesh_sum: i64,
+    /// Sum of the virtual orientations' raw components.
+    pub virtual_sum: i64,
     /// Frames that failed (orientation missing, table too large).
     pub errors: u32,
 }
 
-/// Runs the frames: per frame the set-up, 32 strips, the balanced and the exact 16-px
-/// mesh each in its region, and the whole frame (set-up + strips + balanced mesh) in
-/// [`FRAME`]. `vertices` needs [`MESH_COLS`]·[`MESH_ROWS`] entries and `scratch`
-/// 2·[`MESH_COLS`].
+/// The smoother's parameters in the bench: [`BellParams`] with a 10 % crop per side.
+pub fn bench_smoother_params() -> BellParams {
+    BellParams::with_crop(CropParams::with_margin(Q30::from_num(0.1)))
+}
+
+/// Runs the frames: per frame the smoother, the knots, 32 strips on the knots, the
+/// fast 16-px mesh, and (for comparison) the exact strips and the exact and balanced
+/// meshes, each in its region; and the whole frame (smoother + knots + strips + fast
+/// mesh) in [`FRAME`], with a smoother of its own that sees the same frames.
+/// `vertices` needs [`MESH_COLS`]·[`MESH_ROWS`] entries and `scratch` 2·[`MESH_COLS`].
 pub fn run_frames<const N: usize>(
     cfg: FrameBench,
     camera: &Camera,
@@ -314,20 +334,45 @@ pub fn run_frames<const N: usize>(
     scratch: &mut [[i32; 2]],
 ) -> FrameOutcome {
     let mut out = FrameOutcome::default();
-    let Ok(grid) = MeshGrid::covering(camera, 16) else {
+    let params = bench_smoother_params();
+    let (Ok(grid), Ok(mut bell), Ok(mut bell_whole)) = (
+        MeshGrid::covering(camera, 16),
+        Bell::new(camera, &params),
+        Bell::new(camera, &params),
+    ) else {
         out.errors += 1;
         return out;
+    };
+    let stride = grid.cols as usize;
+    let sum = |v: &[Vertex]| {
+        v.iter()
+            .take(grid.len())
+            .fold(0i64, |s, v| s + v.x as i64 + v.y as i64)
     };
     for k in 0..cfg.frames {
         let t_frame = Instant::from_micros(100_000 + 3_000 * k as i64);
         // Parts one by one.
-        let warp = measure(FRAME_SETUP, || {
-            let qv = black_box(timeline)
-                .orientation_at(black_box(t_frame) + Duration::from_micros(10_000))
-                .unwrap_or(Quat::IDENTITY);
-            FrameWarp::new(camera, t_frame, qv, timeline)
+        let qv = measure(SMOOTHER, || {
+            black_box(&mut bell).update(camera, black_box(t_frame), timeline)
         });
-        match measure(STRIPS, || StripTable::<32>::build(black_box(&warp))) {
+        let qv = match qv {
+            Ok(o) => o.orientation,
+            Err(_) => {
+                out.errors += 1;
+                Quat::IDENTITY
+            }
+        };
+        for c in qv.to_bits() {
+            out.virtual_sum += c as i64;
+        }
+        let warp = FrameWarp::new(camera, t_frame, qv, timeline);
+        let Ok(knots) = measure(KNOTS, || Knots::<DEFAULT_KNOTS>::new(black_box(&warp))) else {
+            out.errors += 1;
+            continue;
+        };
+        match measure(STRIPS, || {
+            StripTable::<32>::build_on_knots(black_box(&warp), black_box(&knots))
+        }) {
             Ok(s) => {
                 for st in s.strips() {
                     for row in st.homography.m {
@@ -339,28 +384,36 @@ pub fn run_frames<const N: usize>(
             }
             Err(_) => out.errors += 1,
         }
+        let exact_strips = measure(STRIPS_EXACT, || StripTable::<32>::build(black_box(&warp)));
+        out.errors += u32::from(exact_strips.is_err());
         let exact = measure(MESH_EXACT, || {
             mesh::build_mesh_fit(black_box(&warp), grid, MeshFit::Exact, vertices, scratch)
         });
         out.errors += u32::from(exact.is_err());
-        // The whole frame as the pipeline would run it.
-        let whole = measure(FRAME, || {
-            let qv = black_box(timeline)
-                .orientation_at(black_box(t_frame) + Duration::from_micros(10_000))
-                .unwrap_or(Quat::IDENTITY);
-            let warp = FrameWarp::new(camera, t_frame, qv, timeline);
-            let strips = StripTable::<32>::build(&warp);
-            let m = mesh::build_mesh_fit(&warp, grid, MeshFit::Balanced, vertices, scratch);
-            (strips.is_ok(), m.is_ok())
-        });
-        out.errors += u32::from(!whole.0) + u32::from(!whole.1);
         let balanced = measure(MESH_BALANCED, || {
             mesh::build_mesh_fit(black_box(&warp), grid, MeshFit::Balanced, vertices, scratch)
         });
         out.errors += u32::from(balanced.is_err());
-        for v in vertices.iter().take(grid.len()) {
-            out.mesh_sum += v.x as i64 + v.y as i64;
-        }
+        out.mesh_sum += sum(vertices);
+        // The whole frame as the pipeline would run it.
+        let whole = measure(FRAME, || {
+            let qv = black_box(&mut bell_whole)
+                .update(camera, black_box(t_frame), timeline)
+                .map_or(Quat::IDENTITY, |o| o.orientation);
+            let warp = FrameWarp::new(camera, t_frame, qv, timeline);
+            let Ok(knots) = Knots::<DEFAULT_KNOTS>::new(&warp) else {
+                return (false, false);
+            };
+            let strips = StripTable::<32>::build_on_knots(&warp, &knots);
+            let m = fast::build_on_knots(&knots, grid, vertices, stride, scratch);
+            (strips.is_ok(), m.is_ok())
+        });
+        out.errors += u32::from(!whole.0) + u32::from(!whole.1);
+        let fast = measure(MESH_FAST, || {
+            fast::build_on_knots(black_box(&knots), grid, vertices, stride, scratch)
+        });
+        out.errors += u32::from(fast.is_err());
+        out.fast_sum += sum(vertices);
     }
     out
 }
@@ -431,5 +484,6 @@ mod tests {
         let out = run_frames(FrameBench::default(), &cam, &tl, &mut v, &mut s);
         assert_eq!(out.errors, 0);
         assert_ne!(out.mesh_sum, 0);
+        assert_ne!(out.fast_sum, 0);
     }
 }

@@ -1,5 +1,5 @@
-//! Time to build one frame's warp on the host: the 16-px mesh (exact and balanced) and
-//! 32 strips of a 1920 × 1080 frame, 20 ms readout, 10 rad/s, from a 2 kHz timeline.
+//! Time to build one frame's warp on the host: the 16-px mesh (exact, balanced and fast)
+//! and 32 strips of a 1920 × 1080 frame, 20 ms readout, 10 rad/s, from a 2 kHz timeline.
 //! `cargo bench -p gyrowarp-sim --bench warp`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -7,7 +7,9 @@ use gyrowarp_core::camera::{Camera, CameraConfig};
 use gyrowarp_core::math::{Quat, Vec3, Q30};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::{TimeMap, Timeline};
-use gyrowarp_core::warp::{mesh, FrameWarp, MeshFit, MeshGrid, StripTable, Vertex};
+use gyrowarp_core::warp::{
+    fast, mesh, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
+};
 
 fn setup() -> (Camera, Box<Timeline<128>>, Quat) {
     let mut cfg = CameraConfig::pinhole(1920, 1080, 1000.0, 1000.0, 959.5, 539.5);
@@ -54,8 +56,19 @@ fn bench(c: &mut Criterion) {
             mesh::build_mesh_fit(&warp, grid32, MeshFit::Balanced, &mut v, &mut scratch).unwrap()
         })
     });
+    g.bench_function("mesh 16 px fast (121x69)", |b| {
+        b.iter(|| mesh::build_mesh_fit(&warp, grid, MeshFit::Fast, &mut v, &mut scratch).unwrap())
+    });
     g.bench_function("32 strips", |b| {
         b.iter(|| StripTable::<32>::build(&warp).unwrap())
+    });
+    g.bench_function("knots + 32 strips on the knots + mesh 16 px fast", |b| {
+        b.iter(|| {
+            let knots = Knots::<DEFAULT_KNOTS>::new(&warp).unwrap();
+            let s = StripTable::<32>::build_on_knots(&warp, &knots).unwrap();
+            fast::build_on_knots(&knots, grid, &mut v, grid.cols as usize, &mut scratch).unwrap();
+            s
+        })
     });
     g.bench_function("mesh 16 px balanced + 32 strips", |b| {
         b.iter(|| {

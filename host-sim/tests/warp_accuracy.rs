@@ -205,7 +205,7 @@ impl Frame {
         let mut v = vec![Vertex::default(); grid.len()];
         let mut scratch = vec![[0i32; 2]; 2 * grid.cols as usize];
         let stats = mesh::build_mesh_fit(&warp, grid, fit, &mut v, &mut scratch).unwrap();
-        assert_eq!(stats.not_converged, 0);
+        assert_eq!(stats.not_converged, 0, "{stats:?}");
         assert!(stats.max_iterations < 16, "{stats:?}");
         (grid, v)
     }
@@ -239,7 +239,7 @@ fn mesh_error(
     let ex_mesh = analysis::exact_mesh(&exact, &g).unwrap();
     let ex_vals: Vec<[f64; 2]> = match fit {
         MeshFit::Exact => ex_mesh.iter().map(|p| p.src).collect(),
-        MeshFit::Balanced => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
+        MeshFit::Balanced | MeshFit::Fast => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
     };
     let mut quant = ErrorStats::default();
     for (k, (c, e)) in core_vals.iter().zip(&ex_vals).enumerate() {
@@ -263,9 +263,10 @@ fn mesh_error(
     (total, approx, quant)
 }
 
-#[test]
-fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
-    let ref_cam_dummy = RefCamera {
+/// Every 4th pixel in x and y, offset by 1 and by 3: inside each 16-px cell this hits
+/// 16 points including the cell's centre, where bilinear error peaks.
+fn mesh_test_pixels() -> Vec<[f64; 2]> {
+    let cam = RefCamera {
         width: W,
         height: H,
         fx: F,
@@ -277,10 +278,14 @@ fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
         k1: 0.0,
         k2: 0.0,
     };
-    // Every 4th pixel in x and y, offset by 1 and by 3: inside each 16-px cell this hits
-    // 16 points including the cell's centre, where bilinear error peaks.
-    let mut pixels: Vec<[f64; 2]> = analysis::sample_pixels(&ref_cam_dummy, 4, 1).collect();
-    pixels.extend(analysis::sample_pixels(&ref_cam_dummy, 8, 8));
+    let mut pixels: Vec<[f64; 2]> = analysis::sample_pixels(&cam, 4, 1).collect();
+    pixels.extend(analysis::sample_pixels(&cam, 8, 8));
+    pixels
+}
+
+#[test]
+fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
+    let pixels = mesh_test_pixels();
     for case in cases() {
         for t0 in [0.1, 0.2337] {
             let f = frame(&case, t0);
@@ -300,6 +305,33 @@ fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
             assert!(quant.max < 2e-3, "{}: quantisation {:?}", case.name, quant);
         }
     }
+}
+
+/// The fast path (`MeshFit::Fast`: orientation knots in source time, forward
+/// differences, curvature balancing) against the same exact mapping and pixels as the
+/// exact mesh above; "vertex" is the fast vertices against the reference's balanced ones.
+#[test]
+fn fast_mesh_against_the_exact_mapping() {
+    let pixels = mesh_test_pixels();
+    let mut worst = 0.0f64;
+    for case in cases().iter().filter(|c| c.distortion == [0.0; 2]) {
+        for t0 in [0.1, 0.2337] {
+            let f = frame(case, t0);
+            let (total, _, vertex) = mesh_error(&f, 16, MeshFit::Fast, &pixels);
+            println!(
+                "fast {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}",
+                case.name,
+                total.max,
+                total.rms(),
+                vertex.max,
+                total.n
+            );
+            assert!(total.n > 100_000, "{}: {}", case.name, total.n);
+            worst = worst.max(total.max);
+        }
+    }
+    println!("fast mesh worst: {worst:.5} px");
+    assert!(worst < 1.0 / 16.0, "{worst}");
 }
 
 #[test]

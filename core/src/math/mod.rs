@@ -7,6 +7,7 @@
 pub mod mat3;
 pub mod q;
 pub mod quat;
+pub mod recip;
 pub mod trig;
 pub mod vec3;
 

@@ -16,6 +16,7 @@
 
 use crate::camera::{Camera, PX_FRAC};
 
+use super::knots::DEFAULT_KNOTS;
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// A grid of output vertices: `cols` × `rows` at a pitch of `cell` px.
@@ -65,7 +66,7 @@ impl MeshGrid {
         (i as u32 * self.cell as u32, j as u32 * self.cell as u32)
     }
 
-    fn check(&self) -> Result<(), WarpError> {
+    pub(crate) fn check(&self) -> Result<(), WarpError> {
         if self.cell == 0 || self.cols < 2 || self.rows < 2 {
             return Err(WarpError::BadGrid);
         }
@@ -95,6 +96,22 @@ pub enum VertexStatus {
     /// The row-time iteration did not meet its tolerance (the image moves faster than
     /// the readout); the coordinate is the last iterate.
     NotConverged = 3,
+}
+
+impl VertexStatus {
+    /// The status of a solved source pixel: not converged before out of the lens range
+    /// before outside the frame.
+    pub fn classify(camera: &Camera, src: [i32; 2], converged: bool, in_range: bool) -> Self {
+        if !converged {
+            Self::NotConverged
+        } else if !in_range {
+            Self::OutOfLensRange
+        } else if !camera.contains(src) {
+            Self::OutsideFrame
+        } else {
+            Self::Valid
+        }
+    }
 }
 
 /// One mesh vertex: its source pixel and status.
@@ -138,6 +155,22 @@ pub struct MeshStats {
     pub max_iterations: u8,
 }
 
+impl MeshStats {
+    /// Counts one vertex of `status` that took `iterations` lookups.
+    pub fn record(&mut self, status: VertexStatus, iterations: u8) {
+        self.iterations = self.iterations.saturating_add(iterations as u32);
+        self.max_iterations = self.max_iterations.max(iterations);
+        if status == VertexStatus::Valid {
+            self.valid += 1;
+        } else {
+            self.invalid += 1;
+        }
+        if status == VertexStatus::NotConverged {
+            self.not_converged += 1;
+        }
+    }
+}
+
 /// What the vertex values are fitted to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -151,6 +184,12 @@ pub enum MeshFit {
     /// 10 rad/s and 16-px cells, 0.077 px → 0.038 px). Costs one more solve per cell.
     #[default]
     Balanced,
+    /// The fast path ([`super::fast`]): vertices from per-frame orientation knots in
+    /// source time, forward-differenced along the rows, balanced by the mesh's own second
+    /// differences instead of a solve per cell. Pinhole cameras only (with a lens it
+    /// builds [`Self::Balanced`]); its error against the exact mapping is in
+    /// docs/warp-accuracy.md.
+    Fast,
 }
 
 /// Builds the mesh of one frame into `out` (row-major, `grid.cols` per row).
@@ -175,11 +214,55 @@ pub fn build_mesh_fit<O: OrientationSource + ?Sized>(
     out: &mut [Vertex],
     scratch: &mut [[i32; 2]],
 ) -> Result<MeshStats, WarpError> {
-    let stats = build_strided(warp, grid, out, grid.cols as usize)?;
-    if fit == MeshFit::Balanced {
-        balance(warp, grid, out, grid.cols as usize, scratch)?;
+    build_fit_strided(warp, grid, fit, out, grid.cols as usize, scratch)
+}
+
+/// [`build_mesh_fit`] into rows `stride` apart.
+fn build_fit_strided<O: OrientationSource + ?Sized>(
+    warp: &FrameWarp<'_, O>,
+    grid: MeshGrid,
+    fit: MeshFit,
+    out: &mut [Vertex],
+    stride: usize,
+    scratch: &mut [[i32; 2]],
+) -> Result<MeshStats, WarpError> {
+    match fit {
+        MeshFit::Exact => build_strided(warp, grid, out, stride),
+        MeshFit::Balanced => build_exact_balanced(warp, grid, out, stride, scratch),
+        MeshFit::Fast => {
+            super::fast::build_fast::<O, DEFAULT_KNOTS>(warp, grid, out, stride, scratch)
+        }
     }
+}
+
+/// The exact vertices, then [`MeshFit::Balanced`]'s solve per cell centre.
+pub(crate) fn build_exact_balanced<O: OrientationSource + ?Sized>(
+    warp: &FrameWarp<'_, O>,
+    grid: MeshGrid,
+    out: &mut [Vertex],
+    stride: usize,
+    scratch: &mut [[i32; 2]],
+) -> Result<MeshStats, WarpError> {
+    let stats = build_strided(warp, grid, out, stride)?;
+    balance(grid, out, stride, scratch, |_, _, x, y, guess| {
+        Ok(warp.solve(x, y, guess)?.src)
+    })?;
     Ok(stats)
+}
+
+/// Checks that `len` vertices hold `grid` with rows `stride` apart.
+pub(crate) fn check_capacity(grid: MeshGrid, len: usize, stride: usize) -> Result<(), WarpError> {
+    grid.check()?;
+    let need = (grid.rows as usize - 1)
+        .checked_mul(stride)
+        .and_then(|v| v.checked_add(grid.cols as usize));
+    if stride < grid.cols as usize || need.is_none_or(|n| n > len) {
+        return Err(WarpError::MeshTooLarge {
+            cols: grid.cols as u32,
+            rows: grid.rows as u32,
+        });
+    }
+    Ok(())
 }
 
 /// Moves each vertex by half the mean centre error of its (up to four) cells.
@@ -187,12 +270,18 @@ pub fn build_mesh_fit<O: OrientationSource + ?Sized>(
 /// Cell row j's centre errors are computed from the unmoved vertex rows j and j + 1, and
 /// vertex row j is moved once the errors of cell rows j − 1 and j are known, so two rows
 /// of errors are all the memory it needs.
-fn balance<O: OrientationSource + ?Sized>(
-    warp: &FrameWarp<'_, O>,
+///
+/// `centre(i, j, x, y, guess)` is the source of the centre (x, y) ([`Px`] raw) of cell
+/// (i, j), called row by row, i increasing (the exact solve, or the fast path's knots),
+/// with `guess` the mean source row of its corners.
+///
+/// [`Px`]: crate::camera::Px
+pub(crate) fn balance(
     grid: MeshGrid,
     out: &mut [Vertex],
     stride: usize,
     scratch: &mut [[i32; 2]],
+    mut centre: impl FnMut(u16, u16, i32, i32, i32) -> Result<[i32; 2], WarpError>,
 ) -> Result<(), WarpError> {
     let cols = grid.cols as usize;
     let rows = grid.rows as usize;
@@ -226,10 +315,10 @@ fn balance<O: OrientationSource + ?Sized>(
                 let (mx, my) = (mean(|v| v.x), mean(|v| v.y));
                 let x = i as i32 * cell + half;
                 let y = j as i32 * cell + half;
-                let p = warp.solve(x, y, my as i32)?;
+                let src = centre(i as u16, j as u16, x, y, my as i32)?;
                 cur[i] = [
-                    crate::math::q::sat32(p.src[0] as i64 - mx),
-                    crate::math::q::sat32(p.src[1] as i64 - my),
+                    crate::math::q::sat32(src[0] as i64 - mx),
+                    crate::math::q::sat32(src[1] as i64 - my),
                 ];
             }
         }
@@ -259,7 +348,15 @@ fn balance<O: OrientationSource + ?Sized>(
             }
             if let Some(v) = out.get_mut(j * stride + i) {
                 if n > 0 {
-                    let d = |s: i64| (s / (2 * n)) as i32;
+                    // n is 1, 2 or 4 cells: constant divisors (shifts), not a 64-bit
+                    // division per vertex; the quotient truncates toward zero as s / 2n.
+                    let d = |s: i64| {
+                        (match n {
+                            1 => s / 2,
+                            2 => s / 4,
+                            _ => s / 8,
+                        }) as i32
+                    };
                     v.x = v.x.saturating_add(d(sum[0]));
                     v.y = v.y.saturating_add(d(sum[1]));
                 }
@@ -276,16 +373,7 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
     out: &mut [Vertex],
     stride: usize,
 ) -> Result<MeshStats, WarpError> {
-    grid.check()?;
-    let need = (grid.rows as usize - 1)
-        .checked_mul(stride)
-        .and_then(|v| v.checked_add(grid.cols as usize));
-    if stride < grid.cols as usize || need.is_none_or(|n| n > out.len()) {
-        return Err(WarpError::MeshTooLarge {
-            cols: grid.cols as u32,
-            rows: grid.rows as u32,
-        });
-    }
+    check_capacity(grid, out.len(), stride)?;
     let cam = warp.camera;
     let mut stats = MeshStats::default();
     let cell = (grid.cell as i32) << PX_FRAC;
@@ -304,25 +392,8 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
             if i == 0 {
                 row_start_guess = p.src[1];
             }
-            let status = if !p.converged {
-                VertexStatus::NotConverged
-            } else if !p.in_range {
-                VertexStatus::OutOfLensRange
-            } else if !cam.contains(p.src) {
-                VertexStatus::OutsideFrame
-            } else {
-                VertexStatus::Valid
-            };
-            stats.iterations = stats.iterations.saturating_add(p.iterations as u32);
-            stats.max_iterations = stats.max_iterations.max(p.iterations);
-            if status == VertexStatus::Valid {
-                stats.valid += 1;
-            } else {
-                stats.invalid += 1;
-            }
-            if status == VertexStatus::NotConverged {
-                stats.not_converged += 1;
-            }
+            let status = VertexStatus::classify(cam, p.src, p.converged, p.in_range);
+            stats.record(status, p.iterations);
             if let Some(v) = out.get_mut(j as usize * stride + i as usize) {
                 *v = Vertex {
                     x: p.src[0],
@@ -379,16 +450,14 @@ impl<const GX: usize, const GY: usize> MeshTable<GX, GY> {
                 rows: grid.rows as u32,
             });
         }
-        let stats = build_strided(warp, grid, self.v.as_flattened_mut(), GX)?;
-        if fit == MeshFit::Balanced {
-            balance(
-                warp,
-                grid,
-                self.v.as_flattened_mut(),
-                GX,
-                self.scratch.as_flattened_mut(),
-            )?;
-        }
+        let stats = build_fit_strided(
+            warp,
+            grid,
+            fit,
+            self.v.as_flattened_mut(),
+            GX,
+            self.scratch.as_flattened_mut(),
+        )?;
         self.grid = Some(grid);
         Ok(stats)
     }

@@ -33,12 +33,15 @@
 
 pub mod crc32;
 pub mod dw100;
+pub mod fast;
+pub mod knots;
 pub mod ldc;
 pub mod mesh;
 pub mod solve;
 pub mod strips;
 pub mod wire;
 
+pub use knots::{KnotPoint, Knots, DEFAULT_KNOTS};
 pub use mesh::{MeshFit, MeshGrid, MeshStats, MeshTable, Vertex, VertexStatus};
 pub use solve::{FrameWarp, SolvedPoint};
 pub use strips::{Homography, Strip, StripTable};
@@ -97,11 +100,25 @@ impl core::error::Error for WarpError {}
 pub trait OrientationSource {
     /// The orientation at camera instant `t_cam`.
     fn orientation_at(&self, t_cam: Instant) -> Result<Quat, TimelineError>;
+
+    /// The camera instants strictly between `a` and `b` at which the interpolation
+    /// changes (a timeline's entries, where its piecewise slerp has a kink), in
+    /// increasing order, written into `out`: how many, or `None` when they do not fit or
+    /// the source has none to tell. The fast warp puts its knots there
+    /// ([`knots`]); without them it spreads the knots evenly.
+    fn breakpoints(&self, a: Instant, b: Instant, out: &mut [Instant]) -> Option<usize> {
+        let _ = (a, b, out);
+        None
+    }
 }
 
 impl<const N: usize> OrientationSource for Timeline<N> {
     fn orientation_at(&self, t_cam: Instant) -> Result<Quat, TimelineError> {
         Timeline::orientation_at(self, t_cam)
+    }
+
+    fn breakpoints(&self, a: Instant, b: Instant, out: &mut [Instant]) -> Option<usize> {
+        Timeline::breakpoints(self, a, b, out)
     }
 }
 

@@ -25,9 +25,11 @@
 //! | h22 | dimensionless | Q30 | ≈ 1 |
 
 use crate::camera::{Camera, PX_FRAC};
+use crate::math::q::round_shift;
 use crate::math::Quat;
 use crate::time::Instant;
 
+use super::knots::Knots;
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// Fraction bits of each homography entry, row-major.
@@ -42,49 +44,60 @@ pub struct Homography {
     pub m: [[i64; 3]; 3],
 }
 
-/// Fraction bits of the i128 intermediates of [`Homography::from_rotation`].
-const W: u32 = 48;
-
 impl Homography {
-    /// K · R · K⁻¹ for the rotation `rel` (R_wc(t)ᵀ R_v).
+    /// K · R · K⁻¹ for the rotation `rel` (R_wc(t)ᵀ R_v), in i64 without a division.
     ///
-    /// Computed in i128 with 48 fraction bits: |f| < 2¹⁶ px is below 2⁶⁴ there, and
-    /// every product of two such values is below 2¹²⁶.
+    /// With n₀ = K⁻¹ (0, 0, 1) = (−c_x/f_x, −c_y/f_y, 1) (the camera's ray of pixel
+    /// (0, 0), Q28) and A = R K⁻¹ (columns R₀/f_x, R₁/f_y, R n₀):
+    ///
+    /// ```text
+    /// h00 = R00 + R20 c_x/f_x          h01 = (f_x R01 + c_x R21)/f_y    h02 = f_x A02 + c_x A22
+    /// h10 = (f_y R10 + c_y R20)/f_x    h11 = R11 + R21 c_y/f_y          h12 = f_y A12 + c_y A22
+    /// h20 = R20/f_x                    h21 = R21/f_y                    h22 = A22
+    /// ```
+    ///
+    /// The ratios f_x/f_y, c/f are Q30 from the camera's reciprocal focal lengths
+    /// (2⁶⁰/f raw): each below 8 for a camera whose frame lies within 70.5° of the axis.
+    /// 1/f multiplies as a normalised 32-bit mantissa and a shift, so every product is
+    /// i32 × i32 (a Cortex-M4's SMULL): no i128, no 64-bit division.
     pub fn from_rotation(camera: &Camera, rel: Quat) -> Self {
-        let r = rel
-            .to_mat3()
-            .to_bits()
-            .map(|row| row.map(|v| (v as i128) << (W - 30)));
-        let [fx, fy, cx, cy] = camera.k_raw().map(|v| (v as i128) << (W - PX_FRAC));
-        let mul = |a: i128, b: i128| (a * b) >> W;
-        let div = |a: i128, b: i128| (a << W) / b;
-        // A = R K⁻¹: columns R[:,0]/fx, R[:,1]/fy, R[:,2] − R[:,0] cx/fx − R[:,1] cy/fy.
-        let (ax, ay) = (div(cx, fx), div(cy, fy));
-        let a: [[i128; 3]; 3] = core::array::from_fn(|i| {
+        let r = rel.to_mat3().to_bits().map(|row| row.map(|v| v as i64));
+        let [fx, fy, cx, cy] = camera.k_raw().map(|v| v as i64);
+        let inv = camera.inv_f_raw();
+        // A ratio v/f (v Px raw) in Q30: v·(2^60/f_raw) >> 30 (|v/f| < 8: below 2^63).
+        let ratio = |v: i64, inv: i64| round_shift(v.saturating_mul(inv), 30);
+        let (fx_fy, fy_fx) = (ratio(fx, inv[1]), ratio(fy, inv[0]));
+        let (cx_fx, cy_fy) = (ratio(cx, inv[0]), ratio(cy, inv[1]));
+        let (cx_fy, cy_fx) = (ratio(cx, inv[1]), ratio(cy, inv[0]));
+        // Q30 · Q30 → Q30.
+        let m = |a: i64, b: i64| round_shift(a.saturating_mul(b), 30);
+        // R_ij / f in Q50: R (Q30) · 1/f, with 1/f = 2^-16 · inv / 2^44 per px.
+        let per_f = |v: i64, inv: i64| {
+            let lz = (inv as u64).leading_zeros().min(63);
+            // inv < 2^60: lz ≥ 4; mantissa in [2^31, 2^32) and inv ≈ mant · 2^(32 − lz).
+            let mant = (((inv as u64) << lz) >> 32) as i64;
+            // v·inv·2^-24 = v·mant·2^(8 − lz); f ≥ 1 px puts lz ≥ 19.
+            round_shift(v * mant, lz.saturating_sub(8).max(1))
+        };
+        // A_i2 = R_i n₀ in Q30 (n₀ = (−c_x/f_x, −c_y/f_y, 1)).
+        let a2: [i64; 3] =
+            core::array::from_fn(|i| r[i][2] - m(r[i][0], cx_fx) - m(r[i][1], cy_fy));
+        // f (Px raw, Q16) · A (Q30) = Q46 → Q30 px.
+        let f_a = |f: i64, a: i64| round_shift(f.saturating_mul(a), 16);
+        let h = [
             [
-                div(r[i][0], fx),
-                div(r[i][1], fy),
-                r[i][2] - mul(r[i][0], ax) - mul(r[i][1], ay),
-            ]
-        });
-        // H = K A: rows fx A0 + cx A2, fy A1 + cy A2, A2.
-        let h: [[i128; 3]; 3] = [
-            core::array::from_fn(|j| mul(fx, a[0][j]) + mul(cx, a[2][j])),
-            core::array::from_fn(|j| mul(fy, a[1][j]) + mul(cy, a[2][j])),
-            a[2],
+                r[0][0] + m(r[2][0], cx_fx),
+                m(r[0][1], fx_fy) + m(r[2][1], cx_fy),
+                f_a(fx, a2[0]).saturating_add(f_a(cx, a2[2])),
+            ],
+            [
+                m(r[1][0], fy_fx) + m(r[2][0], cy_fx),
+                r[1][1] + m(r[2][1], cy_fy),
+                f_a(fy, a2[1]).saturating_add(f_a(cy, a2[2])),
+            ],
+            [per_f(r[2][0], inv[0]), per_f(r[2][1], inv[1]), a2[2]],
         ];
-        let m = core::array::from_fn(|i| {
-            core::array::from_fn(|j| {
-                let f = HOMOGRAPHY_FRAC[i][j];
-                let v = if f >= W {
-                    h[i][j] << (f - W)
-                } else {
-                    round_shift_i128(h[i][j], W - f)
-                };
-                v.clamp(i64::MIN as i128, i64::MAX as i128) as i64
-            })
-        });
-        Self { m }
+        Self { m: h }
     }
 
     /// The entries as f64 (exact up to f64 rounding).
@@ -113,14 +126,6 @@ impl Homography {
             v.clamp(i32::MIN as i128, i32::MAX as i128) as i32
         };
         Some([q(nx), q(ny)])
-    }
-}
-
-fn round_shift_i128(x: i128, s: u32) -> i128 {
-    if s == 0 {
-        x
-    } else {
-        (x + (1i128 << (s - 1))) >> s
     }
 }
 
@@ -153,6 +158,29 @@ impl<const S: usize> StripTable<S> {
     pub fn build<O: OrientationSource + ?Sized>(
         warp: &FrameWarp<'_, O>,
     ) -> Result<Self, WarpError> {
+        Self::build_with(warp, |x, y| Ok(warp.solve(x, y, y)?.row_time))
+    }
+
+    /// [`Self::build`] with each strip's row time solved on the frame's [`Knots`] (as
+    /// the fast mesh solves its vertices) instead of by iteration: one orientation lookup
+    /// per strip.
+    pub fn build_on_knots<O: OrientationSource + ?Sized, const K: usize>(
+        warp: &FrameWarp<'_, O>,
+        knots: &Knots<'_, K>,
+    ) -> Result<Self, WarpError> {
+        Self::build_with(warp, |x, y| {
+            let p = knots
+                .solve(x, y, knots.band_of_row(y))
+                .ok_or(WarpError::BadGrid)?;
+            Ok(knots.time_of(&p))
+        })
+    }
+
+    /// The strips with the row time of each centre from `row_time(x, y)` (Px raw).
+    fn build_with(
+        warp: &FrameWarp<'_, impl OrientationSource + ?Sized>,
+        mut row_time: impl FnMut(i32, i32) -> Result<Instant, WarpError>,
+    ) -> Result<Self, WarpError> {
         let cam = warp.camera;
         let h = cam.height() as usize;
         if S == 0 || S > h {
@@ -165,12 +193,12 @@ impl<const S: usize> StripTable<S> {
             let end = (s + 1) * h / S;
             // Middle row of the band in Px: (first + end − 1)/2.
             let y_c = (((first + end) as i32 - 1) << PX_FRAC) / 2;
-            let p = warp.solve(x_c, y_c, y_c)?;
-            let rotation = warp.relative_rotation(p.row_time)?;
+            let t = row_time(x_c, y_c)?;
+            let rotation = warp.relative_rotation(t)?;
             *strip = Strip {
                 first_row: first as u16,
                 rows: (end - first) as u16,
-                row_time: p.row_time,
+                row_time: t,
                 rotation,
                 homography: Homography::from_rotation(cam, rotation),
             };

@@ -134,8 +134,8 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
             let f = bench::run_frames(fcfg, &cam, &tl, &mut vertices, &mut scratch);
             writeln!(
                 out,
-                "check frames {} strips_sum {} mesh_sum {} errors {}",
-                fcfg.frames, f.strips_sum, f.mesh_sum, f.errors
+                "check frames {} virtual_sum {} strips_sum {} fast_sum {} mesh_sum {} errors {}",
+                fcfg.frames, f.virtual_sum, f.strips_sum, f.fast_sum, f.mesh_sum, f.errors
             )?;
         }
         Err(_) => writeln!(out, "check frames camera error")?,

@@ -36,6 +36,10 @@ pub enum FitArg {
     Exact,
     /// Vertices balanced against the cell-centre error (half the interpolation error).
     Balanced,
+    /// The on-target fast path: balanced vertices from per-frame orientation knots,
+    /// forward-differenced (pinhole cameras; with a lens it builds `balanced`). The same
+    /// core code as the firmware, so the tables are bit-identical to the target's.
+    Fast,
 }
 
 /// The readout direction.
@@ -142,6 +146,7 @@ pub fn run(a: &WarpArgs) -> anyhow::Result<()> {
         fit: match a.fit {
             FitArg::Exact => MeshFit::Exact,
             FitArg::Balanced => MeshFit::Balanced,
+            FitArg::Fast => MeshFit::Fast,
         },
         direction,
     };

@@ -1,0 +1,91 @@
+//! Reciprocals without a 64-bit division, for the per-vertex warp.
+//!
+//! A Cortex-M4 divides 32 by 32 bits in one instruction but has no 64-bit divide (the
+//! compiler's `u64_div_rem` takes hundreds of instructions). For v > 0 let l be its
+//! leading zeros and v_n = v · 2^l ∈ [2³¹, 2³²). A 32-bit division seeds
+//!
+//! ```text
+//! s = ⌊(2³² − 1) / ⌊v_n / 2¹⁶⌋⌋ ≈ 2⁴⁸ / v_n          relative error ε < 2⁻¹⁴
+//! r = s · (2 − v_n s / 2⁴⁸)                          Newton: relative error ε² < 2⁻²⁸
+//! ```
+//!
+//! and one Newton step doubles its 16 correct bits. The result is a mantissa m with its
+//! top bit set and a shift: 1/v ≈ m · 2^−shift, m ∈ [2³¹, 2³²), shift = 63 − l ∈ [32, 63],
+//! relative error below 2⁻²⁸ (3.7·10⁻⁹; the Newton step only ever errs low).
+
+/// The reciprocal of `v` as (m, shift) with 1/v ≈ m · 2^−shift (see the module docs);
+/// `None` for v = 0.
+#[inline(always)]
+pub fn recip(v: u32) -> Option<(u32, u32)> {
+    if v == 0 {
+        return None;
+    }
+    let l = v.leading_zeros();
+    let vn = v << l;
+    // vn ≥ 2^31, so the divisor is in [2^15, 2^16) (never zero) and s in (2^16, 2^17].
+    let s = u32::MAX / (vn >> 16);
+    // e = vn·s ≈ 2^48 (< 2^49); t = 2^49 − e ≈ 2^48 (1 + ε) > 0 since ε < 2^-14.
+    let e = vn as u64 * s as u64;
+    let t = (1u64 << 49).saturating_sub(e);
+    // s·(t / 2^17) ≈ 2^79 / vn ∈ (2^47, 2^48): below 2^49, no overflow.
+    let r = s as u64 * (t >> 17);
+    // m = r / 2^16 ∈ (2^31, 2^32): 1/v = 2^l / vn = r · 2^(l − 79) = m · 2^(l − 63).
+    Some(((r >> 16) as u32, 63 - l))
+}
+
+/// `a / v` with `frac` more fraction bits than a has over v (a · 2^frac / v), through
+/// [`recip`]; `None` when v ≤ 0. Saturates to the i64 range when the quotient is beyond
+/// it (frac ≤ 31 keeps every quotient of an i32 by a positive i32 inside it).
+#[inline(always)]
+pub fn div_frac(a: i32, v: i32, frac: u32) -> Option<i64> {
+    if v <= 0 {
+        return None;
+    }
+    let (m, shift) = recip(v as u32)?;
+    // |a·m| < 2^31 · 2^32 = 2^63; shift ≥ 32 > frac.
+    let p = a as i64 * m as i64;
+    Some(crate::math::q::round_shift(p, shift - frac.min(31)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reciprocals_are_accurate_over_the_whole_range() {
+        let mut worst = 0.0f64;
+        let mut v: u64 = 1;
+        while v <= u32::MAX as u64 {
+            for dv in [0u64, 1, 3, 7] {
+                let x = (v + dv).min(u32::MAX as u64) as u32;
+                let (m, s) = recip(x).unwrap();
+                assert!(m >= 1 << 31, "{x}: {m}");
+                let got = m as f64 / 2f64.powi(s as i32);
+                let rel = (got * x as f64 - 1.0).abs();
+                worst = worst.max(rel);
+            }
+            v = v * 5 / 4 + 1;
+        }
+        assert!(worst < 4e-9, "{worst}");
+        assert_eq!(recip(0), None);
+    }
+
+    #[test]
+    fn quotients_match_the_division() {
+        for (a, v, f) in [
+            (1 << 20, 3, 10),
+            (-123_456_789, 987_654, 30),
+            (i32::MAX, 1, 31),
+            (7, i32::MAX, 30),
+        ] {
+            let got = div_frac(a, v, f).unwrap();
+            let want = ((a as i128) << f) as f64 / v as f64;
+            assert!(
+                (got as f64 - want).abs() <= want.abs() * 4e-9 + 1.0,
+                "{a} {v} {f}"
+            );
+        }
+        assert_eq!(div_frac(5, 0, 3), None);
+        assert_eq!(div_frac(5, -2, 3), None);
+    }
+}

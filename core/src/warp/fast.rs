@@ -1,0 +1,189 @@
+//! The fast mesh: every vertex and every cell centre from the frame's [`Knots`],
+//! forward-differenced along the rows of the grid.
+//!
+//! The exact mesh ([`super::mesh`]) solves each point's implicit row time by iteration,
+//! each step an orientation lookup (a slerp), a rotation and a projection with two 64-bit
+//! divisions: about 29 000 instructions per vertex on a Cortex-M4F. Here the K
+//! orientation lookups are made once per frame (the knots), and a point costs six adds
+//! (the band's linear forms, [`knots`](super::knots)), two reciprocals by a 32-bit
+//! division and a Newton step ([`recip`](crate::math::recip)), and a few multiplies.
+//! The source row's dependency on the ray (the rolling shutter) is the α of the band's
+//! quadratic; a point whose source lies in another band moves the search there (a grid
+//! row crosses a few bands), each row starting in the band where the row above began.
+//!
+//! The fit is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s: each vertex moves by
+//! half the mean bilinear error at the centres of its cells, the centres solved on the
+//! knots as well (the same walk, half a cell further in x and y).
+//!
+//! Scope: pinhole cameras (k1 = k2 = 0). With a lens the row constraint is on the
+//! distorted row, which this model does not hold; [`build_fast`] then falls back to the
+//! exact balanced mesh (docs/warp-accuracy.md).
+
+use crate::camera::{Camera, PX_FRAC};
+use crate::math::q::sat32;
+
+use super::knots::{narrow_ray, BandSearch, Forms, KnotPoint, Knots, Resolve};
+use super::mesh::{balance, check_capacity, MeshGrid, MeshStats, Vertex, VertexStatus};
+use super::{FrameWarp, OrientationSource, WarpError};
+
+/// Walks the points (x₀ + i·cell, y) of one grid row after another on the knots.
+struct RowWalker<'k, 'a, const K: usize> {
+    knots: &'k Knots<'a, K>,
+    camera: Camera,
+    /// Output x of point 0 and the pitch, [`Px`](crate::camera::Px) raw.
+    x0: i32,
+    cell: i32,
+    /// n_x's step per point, Q30.
+    step: i32,
+    /// The band where the previous row started.
+    row_band: usize,
+    /// The current band, row (n_y, Q28), next point index and forms.
+    band: usize,
+    ny: i32,
+    next: u16,
+    forms: Forms,
+}
+
+impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
+    /// A walker over `grid`'s rows offset by (`x0`, `y0`) ([`Px`](crate::camera::Px)
+    /// raw). [`WarpError::BadGrid`] when a point's normalised ray could leave the forms'
+    /// range (|n| ≥ 8) or a cell is 2 f_x or wider.
+    fn new(knots: &'k Knots<'a, K>, grid: MeshGrid, x0: i32, y0: i32) -> Result<Self, WarpError> {
+        let camera = *knots.camera();
+        let cell = (grid.cell as i32) << PX_FRAC;
+        let (x_last, y_last) = grid.position(grid.cols - 1, grid.rows - 1);
+        // The grid's corners bound every point's ray (the grid is ≤ 16384 px, so the
+        // positions fit i32 in Px).
+        let a = camera.ray(x0, y0);
+        let b = camera.ray(
+            x0 + ((x_last as i32) << PX_FRAC),
+            y0 + ((y_last as i32) << PX_FRAC),
+        );
+        let step = camera.ray(x0 + cell, 0)[0] - camera.ray(x0, 0)[0];
+        if [a[0], a[1], b[0], b[1]]
+            .iter()
+            .any(|n| narrow_ray(*n).is_none())
+            || step <= 0
+            || step >= 1 << 29
+        {
+            return Err(WarpError::BadGrid);
+        }
+        let band = knots.band_of_row(y0);
+        Ok(Self {
+            knots,
+            camera,
+            x0,
+            cell,
+            // Q28 → Q30: below 2^31.
+            step: (step << 2) as i32,
+            row_band: band,
+            band,
+            ny: 0,
+            next: u16::MAX,
+            forms: Forms::default(),
+        })
+    }
+
+    /// The forms of band k at point i of the current row.
+    fn forms_at(&self, k: usize, i: u16) -> Forms {
+        let nx = sat32(self.camera.ray(self.x0 + i as i32 * self.cell, 0)[0]);
+        self.knots.forms(k, nx, self.ny, self.step)
+    }
+
+    /// Point i of row y (Px raw). Consecutive calls along a row (i = 0, 1, …) advance
+    /// the forms by one add each; any other call starts the forms afresh.
+    fn point(&mut self, i: u16, y: i32) -> (KnotPoint, u32) {
+        if i == 0 || i != self.next {
+            if i == 0 {
+                self.ny = sat32(self.camera.ray(0, y)[1]);
+                self.band = self.row_band;
+            }
+            self.forms = self.forms_at(self.band, i);
+        } else {
+            self.forms.advance();
+        }
+        let mut search = BandSearch::default();
+        let p = loop {
+            match self
+                .knots
+                .resolve(self.band, &self.forms, search.settled::<K>())
+            {
+                Resolve::Solved(p) => break p,
+                Resolve::Down => self.band = search.step(self.band, -1),
+                Resolve::Up => self.band = search.step(self.band, 1),
+            }
+            self.forms = self.forms_at(self.band, i);
+        };
+        if i == 0 {
+            self.row_band = self.band;
+        }
+        self.next = i.wrapping_add(1);
+        (p, search.moves)
+    }
+}
+
+/// Builds the vertices on `grid` into `out` (rows `stride` apart) from `knots`,
+/// unbalanced.
+fn vertices_on_knots<const K: usize>(
+    knots: &Knots<'_, K>,
+    grid: MeshGrid,
+    out: &mut [Vertex],
+    stride: usize,
+) -> Result<MeshStats, WarpError> {
+    check_capacity(grid, out.len(), stride)?;
+    let cam = *knots.camera();
+    let mut walk = RowWalker::new(knots, grid, 0, 0)?;
+    let cell = (grid.cell as i32) << PX_FRAC;
+    let mut stats = MeshStats::default();
+    for j in 0..grid.rows {
+        for i in 0..grid.cols {
+            let (p, moves) = walk.point(i, j as i32 * cell);
+            let status = VertexStatus::classify(&cam, p.src, p.converged, p.in_range);
+            // "Iterations" here: band evaluations.
+            stats.record(status, (moves + 1).min(u8::MAX as u32) as u8);
+            if let Some(v) = out.get_mut(j as usize * stride + i as usize) {
+                *v = Vertex {
+                    x: p.src[0],
+                    y: p.src[1],
+                    status,
+                };
+            }
+        }
+    }
+    Ok(stats)
+}
+
+/// The fast mesh of one frame ([`MeshFit::Fast`](super::MeshFit::Fast)) on K knots:
+/// vertices and cell centres on the knots, balanced. `scratch` needs 2·cols entries. A
+/// camera with lens distortion gets the exact balanced mesh (see the module docs).
+pub fn build_fast<O: OrientationSource + ?Sized, const K: usize>(
+    warp: &FrameWarp<'_, O>,
+    grid: MeshGrid,
+    out: &mut [Vertex],
+    stride: usize,
+    scratch: &mut [[i32; 2]],
+) -> Result<MeshStats, WarpError> {
+    grid.check()?;
+    if warp.camera.distortion().iter().any(|k| k.to_bits() != 0) {
+        return super::mesh::build_exact_balanced(warp, grid, out, stride, scratch);
+    }
+    build_on_knots(&Knots::<K>::new(warp)?, grid, out, stride, scratch)
+}
+
+/// [`build_fast`] on knots the caller already has (a frame's strips and mesh share
+/// them); pinhole cameras (the lens is not looked at).
+pub fn build_on_knots<const K: usize>(
+    knots: &Knots<'_, K>,
+    grid: MeshGrid,
+    out: &mut [Vertex],
+    stride: usize,
+    scratch: &mut [[i32; 2]],
+) -> Result<MeshStats, WarpError> {
+    let stats = vertices_on_knots(knots, grid, out, stride)?;
+    let half = ((grid.cell as i32) << PX_FRAC) / 2;
+    let mut centres = RowWalker::new(knots, grid, half, half)?;
+    balance(grid, out, stride, scratch, |i, _, _, y, _| {
+        Ok(centres.point(i, y).0.src)
+    })?;
+    Ok(stats)
+}

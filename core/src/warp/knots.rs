@@ -1,0 +1,459 @@
+//! Orientation knots in source time: the fast warp's model of the readout.
+//!
+//! K knots at source rows Y_k spread evenly over the rows a frame looks up (rows −M …
+//! H − 1 + M, [`Camera::lookup_span`]), each with its capture instant t_k = row_time(Y_k),
+//! the sensor rotation R_k = R_wc(t_k)ᵀ R_v (from the output view to the sensor at t_k)
+//! and its normalised row η_k = (Y_k − c_y)/f_y. They are looked up once per frame.
+//!
+//! Between knots k and k + 1 (band k) the sensor ray of the normalised output ray
+//! n = K⁻¹ x_out is interpolated linearly in the band's time fraction α ∈ [0, 1]:
+//!
+//! ```text
+//! d(α) = R_k n + α (R_{k+1} − R_k) n
+//! ```
+//!
+//! The timeline itself is a slerp in time; the chord differs from the arc in length (the
+//! projection removes it) and in direction only by O(θ³) for the band's angle θ (7 mrad
+//! per band at 10 rad/s with 32 bands of a 23.6 ms span). The rolling-shutter constraint
+//! — the source row is the row read at the ray's instant, Y(α) = Y_k + α ΔY_k, i.e.
+//! d_y/d_z = η_k + α Δη_k — is a quadratic in α whose coefficients are linear in n:
+//!
+//! ```text
+//! A = α B + α² C
+//! A = d_y,k − η_k d_z,k,   B = Δη d_z,k + η_k Δd_z − Δd_y,   C = Δη Δd_z
+//! ```
+//!
+//! C/B ≈ Δd_z/d_z is a few 10⁻³, so α = A/(B + αC) = α₀ (1 − u + u²) with α₀ = A/B and
+//! u = α₀ C/B, one reciprocal of B ([`recip`]) for both; the neglected u³ is below 10⁻⁷.
+//! α₀ outside [0, 1) means the source lies in a neighbouring band. The source pixel is
+//! then x = f_x d_x(α)/d_z(α) + c_x and y = Y(α) (pinhole: no lens).
+//!
+//! Along a mesh row n_y is fixed and n_x grows by cell/f_x per vertex, so every linear
+//! form of n — A, B, d_x,k, Δd_x, d_z,k, Δd_z — is forward-differenced: one add each.
+//!
+//! | quantity | format | range | resolution |
+//! |---|---|---|---|
+//! | n_x, n_y | Q28 in i32 | \|·\| < 8 (checked per grid) | 3.7·10⁻⁹ |
+//! | form coefficients (rows of R_k, η R_k, …) | Q29 in i32 | \|·\| < 4 | 1.9·10⁻⁹ |
+//! | forms (accumulators) | Q57 in i64 | \|·\| < 46 (\|coef\| · \|n\| ≤ 4 · 11.4) | 6.9·10⁻¹⁸ |
+//! | forms (per-vertex arithmetic: the high word) | Q25 in i32 | \|·\| < 64 | 3·10⁻⁸ (3·10⁻⁵ px at f = 1000 px) |
+//! | cell / f_x (the step of n_x) | Q30 in i32 | < 2 (checked) | 9.3·10⁻¹⁰ |
+//! | η_k | Q28 in i32 | \|·\| < 8 | 3.7·10⁻⁹ |
+//! | α | Q30 in i32 | [0, 1] | 9.3·10⁻¹⁰ |
+
+use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
+use crate::math::q::{round_shift, sat32};
+use crate::math::recip::recip;
+use crate::time::{Duration, Instant};
+
+use super::{FrameWarp, OrientationSource, WarpError};
+
+/// Knots of the default fast warp: 32 bands (error budget in docs/warp-accuracy.md).
+pub const DEFAULT_KNOTS: usize = 65;
+
+/// Indices of the six linear forms of a band.
+const A: usize = 0;
+const B: usize = 1;
+const X0: usize = 2;
+const DX: usize = 3;
+const Z0: usize = 4;
+const DZ: usize = 5;
+
+/// Below this d_z (Q25: 1/8) the ray is treated as out of the model's range and d_z is
+/// clamped, so the coordinate stays finite (a ray 1/8 in front of a unit normal ray is
+/// more than 83° off axis: far outside any frame the camera accepts).
+const Z_MIN: i32 = 1 << 22;
+
+/// One knot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Knot {
+    /// Source row Y_k, [`Px`](crate::camera::Px) raw.
+    pub row: i32,
+    /// Its capture instant.
+    pub time: Instant,
+    /// R_k = R_wc(t_k)ᵀ R_v, Q30, row-major.
+    pub r: [[i32; 3]; 3],
+    /// η_k = (Y_k − c_y)/f_y, Q28.
+    pub eta: i32,
+}
+
+/// The six linear forms of one band at one output ray and their increments per mesh
+/// step (Q57).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Forms {
+    f: [i64; 6],
+    inc: [i64; 6],
+}
+
+impl Forms {
+    /// The next vertex along the row: one add per form. The forms stay below 2⁶² for
+    /// every vertex of a checked grid; the add saturates rather than wrap beyond it.
+    #[inline(always)]
+    pub(crate) fn advance(&mut self) {
+        for (f, d) in self.f.iter_mut().zip(self.inc) {
+            *f = f.saturating_add(d);
+        }
+    }
+}
+
+/// A point solved on the knots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct KnotPoint {
+    /// Source pixel [x, y], [`Px`](crate::camera::Px) raw.
+    pub src: [i32; 2],
+    /// The band (knots k, k + 1).
+    pub band: usize,
+    /// Time fraction in the band, Q30.
+    pub alpha: i32,
+    /// The ray is in front of the camera (d_z ≥ 1/8).
+    pub in_range: bool,
+    /// The constraint has a solution in the band (B > 0: the image moves more slowly
+    /// than the readout) or the source lies beyond the first or last knot, where the
+    /// row time is clamped as in [`Camera::row_time`].
+    pub converged: bool,
+}
+
+/// What [`Knots::resolve`] found.
+pub(crate) enum Resolve {
+    /// The source lies in band k − 1.
+    Down,
+    /// The source lies in band k + 1.
+    Up,
+    /// Solved in this band.
+    Solved(KnotPoint),
+}
+
+/// Up to K knots over a frame's readout (K ≥ 2).
+#[derive(Debug, Clone)]
+pub struct Knots<'a, const K: usize> {
+    camera: &'a Camera,
+    knots: [Knot; K],
+    /// Knots in use (2 ≤ len ≤ K).
+    len: usize,
+}
+
+impl<'a, const K: usize> Knots<'a, K> {
+    /// Looks up the knots of a frame: at the first and last row of the lookup span and
+    /// at every breakpoint of the source in between (a timeline's entries: between them
+    /// its slerp turns at a constant rate, which the chord follows to O(θ³)) when they
+    /// fit in K; else K knots spread evenly. [`WarpError::StripCount`] when K < 2 or the
+    /// span is shorter than K − 1 rows.
+    pub fn new<O: OrientationSource + ?Sized>(warp: &FrameWarp<'a, O>) -> Result<Self, WarpError> {
+        let cam = warp.camera;
+        let m = ROW_TIME_MARGIN as i64;
+        let first = -m << PX_FRAC;
+        let span = (cam.height() as i64 - 1 + 2 * m) << PX_FRAC;
+        let last = first + span;
+        let bands = K as i64 - 1;
+        if K < 2 || span < bands << PX_FRAC {
+            return Err(WarpError::StripCount);
+        }
+        let mut rows = [0i32; K];
+        let len = match breakpoint_rows(warp, first as i32, last as i32, &mut rows) {
+            Some(n) => n,
+            None => {
+                for (k, row) in rows.iter_mut().enumerate() {
+                    // Rows below 2^14 px: the sum fits i32.
+                    *row = (first + (k as i64 * span + bands / 2) / bands) as i32;
+                }
+                K
+            }
+        };
+        let mut knots = [Knot::default(); K];
+        for (knot, &row) in knots.iter_mut().zip(&rows).take(len) {
+            let time = cam.row_time(warp.t_frame, row);
+            let r = warp.relative_rotation(time)?.to_mat3().to_bits();
+            // (Y − c_y)/f_y in Q28, as the camera's own output rays; |η| < 8 for rows of
+            // a checked camera and its margin (70.5° ↔ 2.83), so the narrowing is exact.
+            let eta = sat32(cam.ray(0, row)[1]);
+            *knot = Knot { row, time, r, eta };
+        }
+        Ok(Self {
+            camera: cam,
+            knots,
+            len,
+        })
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &'a Camera {
+        self.camera
+    }
+
+    /// The knots in use, first row first.
+    pub fn knots(&self) -> &[Knot] {
+        self.knots.get(..self.len).unwrap_or(&[])
+    }
+
+    /// The band whose knot rows hold row `y` (Px raw), clamped to the bands: the start
+    /// of a search (sources lie near their output row).
+    pub fn band_of_row(&self, y: i32) -> usize {
+        // The last knot whose row is at most y (binary search over increasing rows).
+        let k = self.knots().partition_point(|k| k.row <= y);
+        k.saturating_sub(1).min(self.len.saturating_sub(2))
+    }
+
+    /// The band's form coefficients (Q29) for n = (n_x, n_y, 1): A, B, d_x,k, Δd_x,
+    /// d_z,k, Δd_z.
+    fn coefficients(&self, k: usize) -> [[i32; 3]; 6] {
+        let lo = self.knots.get(k).copied().unwrap_or_default();
+        let hi = self.knots.get(k + 1).copied().unwrap_or(lo);
+        let (p, q) = (lo.r, hi.r);
+        let d_eta = hi.eta as i64 - lo.eta as i64;
+        // η (Q28) · R (Q30) = Q58 → Q29. |η| < 8 and |R| ≤ 1: below 2^61.
+        let eta_times = |e: i64, v: i32| round_shift(e * v as i64, 29);
+        core::array::from_fn(|form| {
+            core::array::from_fn(|c| {
+                let (p1, p2) = (p[1][c] as i64, p[2][c] as i64);
+                let (q1, q2) = (q[1][c] as i64, q[2][c] as i64);
+                // Q30 → Q29 for the plain rows.
+                let half = |v: i64| round_shift(v, 1);
+                let v = match form {
+                    A => half(p1) - eta_times(lo.eta as i64, p[2][c]),
+                    B => {
+                        eta_times(d_eta, p[2][c]) + eta_times(lo.eta as i64, (q2 - p2) as i32)
+                            - half(q1 - p1)
+                    }
+                    X0 => half(p[0][c] as i64),
+                    DX => half(q[0][c] as i64 - p[0][c] as i64),
+                    Z0 => half(p2),
+                    _ => half(q2 - p2),
+                };
+                // |v| < 4 · 2^29 for every form (|R| ≤ 1, |η| < 3 within a camera's field).
+                sat32(v)
+            })
+        })
+    }
+
+    /// The band's forms at normalised ray (n_x, n_y) (Q28), with increments for a step of
+    /// n_x by `step` (Q30).
+    pub(crate) fn forms(&self, k: usize, nx: i32, ny: i32, step: i32) -> Forms {
+        let c = self.coefficients(k);
+        let one = 1i64 << 28;
+        Forms {
+            // Q29 · Q28 = Q57; each product < 2^62, and the sum is a·n ≤ |a||n| < 2^62.
+            f: c.map(|a| {
+                (a[0] as i64 * nx as i64)
+                    .saturating_add(a[1] as i64 * ny as i64)
+                    .saturating_add(a[2] as i64 * one)
+            }),
+            // Q29 · Q30 = Q59 → Q57.
+            inc: c.map(|a| round_shift(a[0] as i64 * step as i64, 2)),
+        }
+    }
+
+    /// Solves the constraint in band k from its forms, or says which neighbour holds the
+    /// source. `settle` forbids moving on (after the search has turned back), so the
+    /// band's clamped solution is taken.
+    pub(crate) fn resolve(&self, k: usize, forms: &Forms, settle: bool) -> Resolve {
+        let hi = |v: i64| (v >> 32) as i32;
+        let f = &forms.f;
+        let (a, b) = (hi(f[A]), hi(f[B]));
+        let (x0, dx, z0, dz) = (hi(f[X0]), hi(f[DX]), hi(f[Z0]), hi(f[DZ]));
+        let lo = self.knots.get(k).copied().unwrap_or_default();
+        let up = self.knots.get(k + 1).copied().unwrap_or(lo);
+        let last_band = self.len.saturating_sub(2);
+        let one = 1i64 << 30;
+        // α (Q30), whether it solves the constraint, whether y must come from the
+        // projection (the time is clamped at the first or last knot).
+        let (alpha, converged, project_y) = match recip(b.max(0) as u32) {
+            None => (0, false, true),
+            Some((m, sh)) => {
+                // α₀ = A/B: |A·m| < 2^63, sh ≥ 32.
+                let a0 = round_shift(a as i64 * m as i64, sh - 30);
+                // u = α₀ C / B with C = Δη Δd_z (Q28 · Q25 → Q25); the band's α₀ is
+                // within a few bands of [0, 1), so α₀·C stays far inside i32.
+                let d_eta = up.eta as i64 - lo.eta as i64;
+                let c = round_shift(d_eta * dz as i64, 28);
+                let ac = sat32(round_shift(a0.saturating_mul(c), 30));
+                let u = round_shift(ac as i64 * m as i64, sh - 30);
+                // α = α₀ (1 − u + u²); |u| ≪ 1.
+                let w = one - u + round_shift(u.saturating_mul(u), 30);
+                let alpha = round_shift(a0.saturating_mul(w), 30);
+                if alpha < 0 && k > 0 && !settle {
+                    return Resolve::Down;
+                }
+                if alpha >= one && k < last_band && !settle {
+                    return Resolve::Up;
+                }
+                if alpha < 0 {
+                    // Before the first knot, or settled on a knot after the search turned
+                    // back: the instant of the band's first knot.
+                    (0, true, k == 0)
+                } else if alpha > one {
+                    (one as i32, true, k >= last_band)
+                } else {
+                    (alpha as i32, true, false)
+                }
+            }
+        };
+        let lerp = |v0: i32, dv: i32| {
+            // v0 + α dv, both Q25; |α dv| ≤ |dv|.
+            v0.saturating_add(round_shift(alpha as i64 * dv as i64, 30) as i32)
+        };
+        let z = lerp(z0, dz);
+        let in_range = z >= Z_MIN;
+        let z = z.max(Z_MIN);
+        let x = lerp(x0, dx);
+        let cam = self.camera;
+        let [fx, fy, cx, cy] = cam.k_raw();
+        // pixel = f · (v/z) + c: v/z in Q28 (z ≥ Z_MIN > 0, so the reciprocal exists).
+        let pixel = |v: i32, f: i32, c: i32| {
+            let Some((m, sh)) = recip(z as u32) else {
+                return c;
+            };
+            let vn = round_shift(v as i64 * m as i64, sh - 28);
+            sat32(round_shift((f as i64).saturating_mul(vn), 28).saturating_add(c as i64))
+        };
+        let src_x = pixel(x, fx, cx);
+        let src_y = if project_y {
+            // d_y(α) = d_y,k + α Δd_y with d_y,k = A + η_k d_z,k and
+            // Δd_y = Δη d_z,k + η_k Δd_z − B (the definitions of A and B).
+            let eta_z = |e: i32, v: i32| round_shift(e as i64 * v as i64, 28);
+            let dy0 = a as i64 + eta_z(lo.eta, z0);
+            let ddy = eta_z(up.eta.saturating_sub(lo.eta), z0) + eta_z(lo.eta, dz) - b as i64;
+            pixel(lerp(sat32(dy0), sat32(ddy)), fy, cy)
+        } else {
+            let d_row = up.row as i64 - lo.row as i64;
+            sat32(lo.row as i64 + round_shift(alpha as i64 * d_row, 30))
+        };
+        Resolve::Solved(KnotPoint {
+            src: [src_x, src_y],
+            band: k,
+            alpha,
+            in_range,
+            converged,
+        })
+    }
+
+    /// Solves the source of output pixel (x, y) ([`Px`](crate::camera::Px) raw) on the
+    /// knots, starting the band search at `band`. `None` when the pixel's normalised ray
+    /// is beyond the forms' range (|n| ≥ 8).
+    pub fn solve(&self, x: i32, y: i32, band: usize) -> Option<KnotPoint> {
+        let [nx, ny, _] = self.camera.ray(x, y);
+        let (nx, ny) = (narrow_ray(nx)?, narrow_ray(ny)?);
+        let mut k = band.min(self.len.saturating_sub(2));
+        let mut search = BandSearch::default();
+        loop {
+            let forms = self.forms(k, nx, ny, 0);
+            match self.resolve(k, &forms, search.settled::<K>()) {
+                Resolve::Solved(p) => return Some(p),
+                Resolve::Down => k = search.step(k, -1),
+                Resolve::Up => k = search.step(k, 1),
+            }
+        }
+    }
+
+    /// The capture instant of a solved point: t_k + α (t_{k+1} − t_k).
+    pub fn time_of(&self, p: &KnotPoint) -> Instant {
+        let lo = self.knots.get(p.band).copied().unwrap_or_default();
+        let up = self.knots.get(p.band + 1).copied().unwrap_or(lo);
+        let dt = up.time.duration_since(lo.time).nanos();
+        // |dt| < 1 s < 2^30 ns, α ≤ 2^30: the product is below 2^60.
+        lo.time + Duration::from_nanos(round_shift(dt * p.alpha as i64, 30))
+    }
+}
+
+/// The rows of the source's breakpoints inside (first, last), with first and last,
+/// into `rows`: how many, or `None` when the source tells none or they do not fit.
+fn breakpoint_rows<O: OrientationSource + ?Sized>(
+    warp: &FrameWarp<'_, O>,
+    first: i32,
+    last: i32,
+    rows: &mut [i32],
+) -> Option<usize> {
+    let cam = warp.camera;
+    let (ta, tb) = (
+        cam.row_time(warp.t_frame, first),
+        cam.row_time(warp.t_frame, last),
+    );
+    let (lo, hi) = (ta.min(tb), ta.max(tb));
+    let cap = rows.len().checked_sub(2)?;
+    let mut times = [Instant::ZERO; 64];
+    let n = warp
+        .source
+        .breakpoints(lo, hi, times.get_mut(..cap.min(64))?)?;
+    if n == 0 {
+        return None;
+    }
+    // row = (t − t_frame)/readout · H rows (top to bottom), or H − 1 minus that.
+    let readout = cam.readout_time().nanos();
+    let (m, sh) = recip(u32::try_from(readout).ok()?)?;
+    let h = (cam.height() as i64) << PX_FRAC;
+    let row_of = |t: Instant| {
+        // dt < readout + margin < 2^31 ns; dt·m < 2^63; the fraction Q30 is below 2.
+        let dt = t.duration_since(warp.t_frame).nanos().min(i32::MAX as i64);
+        let frac = round_shift(dt * m as i64, sh - 30);
+        let rows = round_shift(frac.saturating_mul(h), 30);
+        match cam.direction() {
+            crate::camera::ReadoutDirection::TopToBottom => rows,
+            crate::camera::ReadoutDirection::BottomToTop => h - (1 << PX_FRAC) - rows,
+        }
+    };
+    let mut len = 0;
+    let mut put = |row: i64| -> Option<()> {
+        let prev = if len == 0 {
+            i64::MIN
+        } else {
+            *rows.get(len - 1)? as i64
+        };
+        // Strictly increasing, inside the span (the last knot comes at the end).
+        if row > prev && (len == 0 || row < last as i64) {
+            *rows.get_mut(len)? = row as i32;
+            len += 1;
+        }
+        Some(())
+    };
+    put(first as i64)?;
+    let inner = times.get(..n)?;
+    if cam.direction() == crate::camera::ReadoutDirection::TopToBottom {
+        for &t in inner {
+            put(row_of(t))?;
+        }
+    } else {
+        for &t in inner.iter().rev() {
+            put(row_of(t))?;
+        }
+    }
+    *rows.get_mut(len)? = last;
+    Some(len + 1)
+}
+
+/// The band search of one point: moves between bands until the solution is inside
+/// one; after turning back (the neighbours disagree by rounding at their shared knot) or
+/// K moves it settles, taking the band's clamped solution, which is that knot.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct BandSearch {
+    /// Band moves so far.
+    pub(crate) moves: u32,
+    last: i8,
+    turned: bool,
+}
+
+impl BandSearch {
+    /// Whether the next resolve must settle.
+    #[inline(always)]
+    pub(crate) fn settled<const K: usize>(&self) -> bool {
+        self.turned || self.moves > K as u32
+    }
+
+    /// Moves from band k by `dir` (±1) and returns the new band.
+    #[inline(always)]
+    pub(crate) fn step(&mut self, k: usize, dir: i8) -> usize {
+        self.turned |= self.last == -dir;
+        self.last = dir;
+        self.moves += 1;
+        if dir < 0 {
+            k.saturating_sub(1)
+        } else {
+            k + 1
+        }
+    }
+}
+
+/// A normalised ray component (Q28, i64) as i32 when |n| < 8.
+pub(crate) fn narrow_ray(n: i64) -> Option<i32> {
+    i32::try_from(n).ok()
+}
