@@ -138,8 +138,12 @@ def main():
       "`ahrs` crate 0.8 (no_std, default features off, f32; `update_imu`, Madgwick "
       "β = 0.1, Mahony k_p = 0.5, k_i = 0) on the same samples. Frames: 1280 × 720, "
       "f = 1000 px, 20 ms readout, a 10 rad/s rotation (the stress case of "
-      "docs/warp-accuracy.md), 4 frames; the virtual orientation is locked (no smoother "
-      "yet: its region is a hook).")
+      "docs/warp-accuracy.md), 4 frames 3 ms apart; the virtual orientation from the core's "
+      "Bell et al. smoother (zero lookahead, 10 % crop per side). A frame (`frame_total`) "
+      "is the smoother step, the orientation knots (`knots`: up to 65 knots, here one "
+      "per timeline entry of the 2 kHz timeline inside the frame's lookup span), 32 strips "
+      "on the knots and the 16-px fast mesh (`MeshFit::Fast`, docs/warp-accuracy.md); "
+      "the exact strips and the exact and balanced meshes are measured for comparison.")
     p("")
     p("<!-- summary:begin -->")
     p("")
@@ -161,7 +165,7 @@ def main():
     p(f"- Cortex-M4F Mahony update: {mh:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
       + ("met" if mh <= M4F_MAHONY_MAX else f"{mh / M4F_MAHONY_MAX:.1f}× over"))
     fr = mean(m4, "frame_total")
-    p(f"- Cortex-M4F frame (set-up + 32 strips + 16-px balanced mesh, 1280 × 720): "
+    p(f"- Cortex-M4F frame (smoother + knots + 32 strips + 16-px fast mesh, 1280 × 720): "
       f"{fr:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
       + ("met" if fr <= M4F_FRAME_MAX else f"{fr / M4F_FRAME_MAX:.0f}× over"))
     for core_name, peer in (("mahony", "ahrs_mahony_f32"), ("madgwick", "ahrs_madgwick_f32")):

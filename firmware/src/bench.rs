@@ -84,7 +84,7 @@ pub const AHRS_MADGWICK: Region = region(9, "ahrs_madgwick_f32", "update");
 pub const AHRS_MAHONY: Region = region(10, "ahrs_mahony_f32", "update");
 /// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
 /// lookups), shared by the strips and the fast mesh.
-pub const KNOTS: Region = region(22, "knots_33", "frame");
+pub const KNOTS: Region = region(22, "knots", "frame");
 /// 32 strip homographies, row times on the knots ([`StripTable::build_on_knots`]).
 pub const STRIPS: Region = region(17, "strips_32", "frame");
 /// 32 strip homographies, row times by the exact iteration ([`StripTable::build`]).

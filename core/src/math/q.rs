@@ -49,6 +49,15 @@ pub const fn round_shift(x: i64, s: u32) -> i64 {
     x.saturating_add(1 << (s - 1)) >> s
 }
 
+/// Shifts right by `s` (1 ≤ s ≤ 63) rounding to nearest (ties up), exact for every
+/// input: ⌊(⌊x / 2^(s−1)⌋ + 1) / 2⌋ = ⌊(x + 2^(s−1)) / 2^s⌋, and the inner shift leaves
+/// room for the + 1. The same value as [`round_shift`] except within 2^(s−1) of
+/// `i64::MAX`, without its saturating add (cheaper where it runs per vertex).
+#[inline(always)]
+pub const fn shr_round(x: i64, s: u32) -> i64 {
+    ((x >> (s - 1)) + 1) >> 1
+}
+
 /// Narrows to i32, saturating at the bounds.
 #[inline(always)]
 pub const fn sat32(x: i64) -> i32 {

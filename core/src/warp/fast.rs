@@ -187,3 +187,97 @@ pub fn build_on_knots<const K: usize>(
     })?;
     Ok(stats)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+    use crate::math::{Quat, Vec3, Q30};
+    use crate::time::Instant;
+    use crate::timeline::{TimeMap, Timeline};
+    use crate::warp::{mesh, MeshFit};
+
+    fn camera(distortion: [f64; 2]) -> Camera {
+        let mut c = CameraConfig::pinhole(320, 240, 250.0, 250.0, 159.5, 119.5);
+        c.readout_time = 0.02;
+        c.distortion = distortion;
+        Camera::new(&c).unwrap()
+    }
+
+    /// A 2 kHz timeline of a 10 rad/s rotation about (1, −0.7, 0.4).
+    fn spinning() -> Timeline<128> {
+        let mut tl = Timeline::new(TimeMap::default());
+        let n = (1.0f64 + 0.49 + 0.16).sqrt();
+        for k in 0..100 {
+            let t = 0.09 + k as f64 * 0.0005;
+            let h = 10.0 * t / 2.0 / n;
+            let q = Quat::exp(Vec3::<Q30>::from_f64([h, -0.7 * h, 0.4 * h]));
+            tl.push(Instant::from_secs_f64(t), q).unwrap();
+        }
+        tl
+    }
+
+    fn build(cam: &Camera, tl: &Timeline<128>, fit: MeshFit) -> (Vec<Vertex>, MeshStats) {
+        let t = Instant::from_secs_f64(0.1);
+        let qv = tl.orientation_at(Instant::from_secs_f64(0.11)).unwrap();
+        let warp = FrameWarp::new(cam, t, qv, tl);
+        let grid = MeshGrid::covering(cam, 16).unwrap();
+        let mut v = vec![Vertex::default(); grid.len()];
+        let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
+        let stats = mesh::build_mesh_fit(&warp, grid, fit, &mut v, &mut s).unwrap();
+        (v, stats)
+    }
+
+    #[test]
+    fn knots_sit_on_the_timeline_entries() {
+        let cam = camera([0.0; 2]);
+        let tl = spinning();
+        let warp = FrameWarp::new(&cam, Instant::from_secs_f64(0.1), Quat::IDENTITY, &tl);
+        let knots = Knots::<65>::new(&warp).unwrap();
+        let (a, b) = cam.lookup_span(warp.t_frame);
+        let inside = (0..100)
+            .map(|k| Instant::from_secs_f64(0.09 + k as f64 * 0.0005))
+            .filter(|t| *t > a && *t < b)
+            .count();
+        let k = knots.knots();
+        assert_eq!(k.len(), inside + 2);
+        assert_eq!((k[0].time, k[k.len() - 1].time), (a, b));
+        for knot in &k[1..k.len() - 1] {
+            // Each inner knot within 100 ns of an entry (a row of 240 is 83 µs).
+            let off = (knot.time.nanos() - 90_000_000).rem_euclid(500_000);
+            assert!(off.min(500_000 - off) < 100, "{knot:?}");
+        }
+    }
+
+    #[test]
+    fn fast_vertices_agree_with_the_exact_balanced_ones() {
+        let cam = camera([0.0; 2]);
+        let tl = spinning();
+        let (fast, s) = build(&cam, &tl, MeshFit::Fast);
+        let (exact, _) = build(&cam, &tl, MeshFit::Balanced);
+        assert_eq!(s.not_converged, 0);
+        let mut worst = 0i64;
+        for (f, e) in fast.iter().zip(&exact) {
+            if e.status == VertexStatus::Valid {
+                assert_eq!(f.status, e.status);
+                worst = worst.max((f.x as i64 - e.x as i64).abs());
+                worst = worst.max((f.y as i64 - e.y as i64).abs());
+            }
+        }
+        // 10 rad/s at f = 250 px: within 1/200 px (Px raw 2^16).
+        assert!(worst < 65_536 / 200, "{worst}");
+        // One band evaluation per vertex, and a few band moves per row.
+        let grid = MeshGrid::covering(&cam, 16).unwrap();
+        assert!(s.iterations < 2 * grid.len() as u32, "{s:?}");
+    }
+
+    #[test]
+    fn a_lens_gets_the_exact_balanced_mesh() {
+        let cam = camera([-0.1, 0.02]);
+        let tl = spinning();
+        assert_eq!(
+            build(&cam, &tl, MeshFit::Fast).0,
+            build(&cam, &tl, MeshFit::Balanced).0
+        );
+    }
+}

@@ -42,7 +42,7 @@
 //! | α | Q30 in i32 | [0, 1] | 9.3·10⁻¹⁰ |
 
 use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
-use crate::math::q::{round_shift, sat32};
+use crate::math::q::{round_shift, sat32, shr_round};
 use crate::math::recip::recip;
 use crate::time::{Duration, Instant};
 
@@ -91,8 +91,11 @@ impl Forms {
     /// every vertex of a checked grid; the add saturates rather than wrap beyond it.
     #[inline(always)]
     pub(crate) fn advance(&mut self) {
+        // |F| ≤ Σ_c |a_c| |n_c| < 3 · 4 · 8 · 2^57 < 2^62.6 at every point between the
+        // grid's checked corners (|n| < 8, |a_c| < 4), and the increments' rounding adds
+        // at most one unit per step: the adds cannot overflow, so they need no check.
         for (f, d) in self.f.iter_mut().zip(self.inc) {
-            *f = f.saturating_add(d);
+            *f = f.wrapping_add(d);
         }
     }
 }
@@ -252,72 +255,80 @@ impl<'a, const K: usize> Knots<'a, K> {
         let f = &forms.f;
         let (a, b) = (hi(f[A]), hi(f[B]));
         let (x0, dx, z0, dz) = (hi(f[X0]), hi(f[DX]), hi(f[Z0]), hi(f[DZ]));
-        let lo = self.knots.get(k).copied().unwrap_or_default();
-        let up = self.knots.get(k + 1).copied().unwrap_or(lo);
+        let Some(lo) = self.knots.get(k) else {
+            return Resolve::Down;
+        };
+        let up = self.knots.get(k + 1).unwrap_or(lo);
         let last_band = self.len.saturating_sub(2);
-        let one = 1i64 << 30;
+        let one = 1i32 << 30;
+        // i32 × i32 products (below 2^62) rounded back by a shift.
+        let mul = |a: i32, b: i32, s: u32| shr_round(a as i64 * b as i64, s);
         // α (Q30), whether it solves the constraint, whether y must come from the
         // projection (the time is clamped at the first or last knot).
         let (alpha, converged, project_y) = match recip(b.max(0) as u32) {
             None => (0, false, true),
             Some((m, sh)) => {
                 // α₀ = A/B: |A·m| < 2^63, sh ≥ 32.
-                let a0 = round_shift(a as i64 * m as i64, sh - 30);
-                // u = α₀ C / B with C = Δη Δd_z (Q28 · Q25 → Q25); the band's α₀ is
-                // within a few bands of [0, 1), so α₀·C stays far inside i32.
-                let d_eta = up.eta as i64 - lo.eta as i64;
-                let c = round_shift(d_eta * dz as i64, 28);
-                let ac = sat32(round_shift(a0.saturating_mul(c), 30));
-                let u = round_shift(ac as i64 * m as i64, sh - 30);
+                let a0 = shr_round(a as i64 * m as i64, sh - 30);
+                // Clearly in a neighbour (the correction below moves α by far less than
+                // 1/16 for a band of a few mrad): move on before correcting.
+                let margin = 1i64 << 26;
+                if !settle && a0 < -margin && k > 0 {
+                    return Resolve::Down;
+                }
+                if !settle && a0 >= one as i64 + margin && k < last_band {
+                    return Resolve::Up;
+                }
+                // Within [−1/16, 17/16) unless settled at the ends: i32 from here.
+                let a0 = sat32(a0);
+                // u = α₀ C / B with C = Δη Δd_z (Q28 · Q25 → Q25).
+                let c = sat32(mul(up.eta.saturating_sub(lo.eta), dz, 28));
+                let ac = sat32(mul(a0, c, 30));
+                let u = sat32(shr_round(ac as i64 * m as i64, sh - 30));
                 // α = α₀ (1 − u + u²); |u| ≪ 1.
-                let w = one - u + round_shift(u.saturating_mul(u), 30);
-                let alpha = round_shift(a0.saturating_mul(w), 30);
+                let w = sat32(one as i64 - u as i64 + mul(u, u, 30));
+                let alpha = mul(a0, w, 30);
                 if alpha < 0 && k > 0 && !settle {
                     return Resolve::Down;
                 }
-                if alpha >= one && k < last_band && !settle {
+                if alpha >= one as i64 && k < last_band && !settle {
                     return Resolve::Up;
                 }
                 if alpha < 0 {
                     // Before the first knot, or settled on a knot after the search turned
                     // back: the instant of the band's first knot.
                     (0, true, k == 0)
-                } else if alpha > one {
-                    (one as i32, true, k >= last_band)
+                } else if alpha > one as i64 {
+                    (one, true, k >= last_band)
                 } else {
                     (alpha as i32, true, false)
                 }
             }
         };
-        let lerp = |v0: i32, dv: i32| {
-            // v0 + α dv, both Q25; |α dv| ≤ |dv|.
-            v0.saturating_add(round_shift(alpha as i64 * dv as i64, 30) as i32)
-        };
+        // v0 + α dv, both Q25; |α dv| ≤ |dv|.
+        let lerp = |v0: i32, dv: i32| v0.saturating_add(mul(alpha, dv, 30) as i32);
         let z = lerp(z0, dz);
         let in_range = z >= Z_MIN;
         let z = z.max(Z_MIN);
         let x = lerp(x0, dx);
-        let cam = self.camera;
-        let [fx, fy, cx, cy] = cam.k_raw();
-        // pixel = f · (v/z) + c: v/z in Q28 (z ≥ Z_MIN > 0, so the reciprocal exists).
+        let [fx, fy, cx, cy] = self.camera.k_raw();
+        // 1/z exists: z ≥ Z_MIN > 0.
+        let (zm, zsh) = recip(z as u32).unwrap_or((1 << 31, 31 + 25));
+        // pixel = f · (v/z) + c: v/z in Q28, saturated to i32 (|v/z| < 8: 8 focal
+        // lengths off axis, far outside any frame).
         let pixel = |v: i32, f: i32, c: i32| {
-            let Some((m, sh)) = recip(z as u32) else {
-                return c;
-            };
-            let vn = round_shift(v as i64 * m as i64, sh - 28);
-            sat32(round_shift((f as i64).saturating_mul(vn), 28).saturating_add(c as i64))
+            let vn = sat32(shr_round(v as i64 * zm as i64, zsh - 28));
+            sat32(mul(f, vn, 28) + c as i64)
         };
         let src_x = pixel(x, fx, cx);
         let src_y = if project_y {
             // d_y(α) = d_y,k + α Δd_y with d_y,k = A + η_k d_z,k and
             // Δd_y = Δη d_z,k + η_k Δd_z − B (the definitions of A and B).
-            let eta_z = |e: i32, v: i32| round_shift(e as i64 * v as i64, 28);
-            let dy0 = a as i64 + eta_z(lo.eta, z0);
-            let ddy = eta_z(up.eta.saturating_sub(lo.eta), z0) + eta_z(lo.eta, dz) - b as i64;
+            let dy0 = a as i64 + mul(lo.eta, z0, 28);
+            let ddy = mul(up.eta.saturating_sub(lo.eta), z0, 28) + mul(lo.eta, dz, 28) - b as i64;
             pixel(lerp(sat32(dy0), sat32(ddy)), fy, cy)
         } else {
-            let d_row = up.row as i64 - lo.row as i64;
-            sat32(lo.row as i64 + round_shift(alpha as i64 * d_row, 30))
+            sat32(lo.row as i64 + mul(alpha, up.row.saturating_sub(lo.row), 30))
         };
         Resolve::Solved(KnotPoint {
             src: [src_x, src_y],
