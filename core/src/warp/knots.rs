@@ -216,7 +216,7 @@ impl<'a, const K: usize> Knots<'a, K> {
                 let v = match form {
                     A => half(p1) - eta_times(lo.eta as i64, p[2][c]),
                     B => {
-                        eta_times(d_eta, p[2][c]) + eta_times(lo.eta as i64, (q2 - p2) as i32)
+                        eta_times(d_eta, p[2][c]) + eta_times(lo.eta as i64, sat32(q2 - p2))
                             - half(q1 - p1)
                     }
                     X0 => half(p[0][c] as i64),

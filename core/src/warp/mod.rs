@@ -20,6 +20,9 @@
 //! - [`mesh`]: a table of source coordinates at the vertices of a regular grid of output
 //!   pixels (DW100: 16-px cells; TI LDC: 2^m), each vertex with its own implicit row
 //!   time and the lens distortion; the hardware interpolates bilinearly inside a cell.
+//! - [`fast`] on [`knots`]: the same balanced mesh from orientation knots in source time
+//!   (one lookup per timeline entry of the readout), forward-differenced along the rows
+//!   (pinhole cameras): the on-target path.
 //! - [`strips`]: S homographies H_s = K R_wc(t_s)ᵀ R_v K⁻¹, one per band of output rows
 //!   (Karpenko et al.'s mesh rows, AMD's warp descriptors). They hold no lens model.
 //! - [`wire`]: gyrowarp's own binary container for a mesh table (header, Q format,

@@ -168,10 +168,13 @@ impl<const S: usize> StripTable<S> {
         warp: &FrameWarp<'_, O>,
         knots: &Knots<'_, K>,
     ) -> Result<Self, WarpError> {
+        // Each strip's search starts in the band where the strip above found its
+        // centre's source (the first at its own row): a band or two further down.
+        let mut band = None;
         Self::build_with(warp, |x, y| {
-            let p = knots
-                .solve(x, y, knots.band_of_row(y))
-                .ok_or(WarpError::BadGrid)?;
+            let start = band.unwrap_or_else(|| knots.band_of_row(y));
+            let p = knots.solve(x, y, start).ok_or(WarpError::BadGrid)?;
+            band = Some(p.band);
             Ok(knots.time_of(&p))
         })
     }
