@@ -10,6 +10,7 @@ pub mod quat;
 pub mod recip;
 pub mod trig;
 pub mod vec3;
+pub mod wide;
 
 pub use mat3::Mat3;
 pub use q::{Accel, Gauss, Rate, Secs, Q30};
