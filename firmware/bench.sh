@@ -57,6 +57,12 @@ for t in thumbv7em-none-eabihf thumbv6m-none-eabi; do
     done
 done
 
+# The flight-controller board's binary, as it is flashed (.ci/run builds it the same way).
+echo "== cargo build --profile board --bin speedybee-f405"
+DEFMT_LOG=info cargo build -q -p gyrowarp-firmware --target thumbv7em-none-eabihf \
+    --features board-speedybee-f405-v4 --profile board --bin speedybee-f405
+cp "$TARGET_DIR/thumbv7em-none-eabihf/board/speedybee-f405" "$OUT/speedybee-f405.thumbv7em-none-eabihf"
+
 for t in thumbv7em-none-eabihf thumbv6m-none-eabi; do
     elf="$OUT/bench-qemu.$t"
     marks="$("$NM" -C "$elf" | awk '$3 ~ /^gyrowarp_firmware::bench::MARKS(::h[0-9a-f]+)?$/ { print $1 }')"
@@ -74,7 +80,7 @@ for t in thumbv7em-none-eabihf thumbv6m-none-eabi; do
     "$NM" -C -n --defined-only "$elf" >"$OUT/syms.$t.txt"
 done
 
-for f in "$OUT"/bench-qemu.* "$OUT"/fusion-demo.* "$OUT"/fusion-demo-qemu.*; do
+for f in "$OUT"/bench-qemu.* "$OUT"/fusion-demo.* "$OUT"/fusion-demo-qemu.* "$OUT"/speedybee-f405.*; do
     "$SIZE" "$f"
 done | awk 'NR == 1 || $1 != "text"' >"$OUT/sizes.txt"
 

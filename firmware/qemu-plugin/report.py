@@ -164,10 +164,13 @@ def main():
     mh = mean(m4, "mahony")
     p(f"- Cortex-M4F Mahony update: {mh:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
       + ("met" if mh <= M4F_MAHONY_MAX else f"{mh / M4F_MAHONY_MAX:.1f}× over"))
+    warp = sum(mean(m4, r) for r in ("knots", "strips_32", "mesh_16px_fast"))
+    p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px fast mesh, 1280 × 720, the "
+      f"issue's budget): {warp:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
+      + ("met" if warp <= M4F_FRAME_MAX else f"{warp / M4F_FRAME_MAX:.0f}× over"))
     fr = mean(m4, "frame_total")
-    p(f"- Cortex-M4F frame (smoother + knots + 32 strips + 16-px fast mesh, 1280 × 720): "
-      f"{fr:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
-      + ("met" if fr <= M4F_FRAME_MAX else f"{fr / M4F_FRAME_MAX:.0f}× over"))
+    p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px fast mesh): "
+      f"{fr:,.0f} instructions.")
     for core_name, peer in (("mahony", "ahrs_mahony_f32"), ("madgwick", "ahrs_madgwick_f32")):
         c, q = mean(m0, core_name), mean(m0, peer)
         r = q / c
@@ -182,11 +185,12 @@ def main():
       + ("met" if state <= CORE_RAM_MAX else "not met")
       + f"; a whole 16-px 1280 × 720 mesh table is another {mesh:,} B (its own "
       "buffer, or streamed row by row to the warper).")
-    fd = elf.get("fusion-demo.thumbv7em-none-eabihf")
-    if fd:
-        p(f"- Board flash: no STM32F405 board binary yet; `fusion-demo` (core + filters + "
-          f"defmt-RTT, Cortex-M4F) links to {fd[0]:,} B of flash, target ≤ "
-          f"{BOARD_FLASH_MAX:,} B.")
+    fb = elf.get("speedybee-f405.thumbv7em-none-eabihf")
+    if fb:
+        p(f"- Board flash: `speedybee-f405` (SpeedyBee F405 V4: core, Mahony, pipeline, "
+          f"drivers, HAL, defmt-RTT at info; `--profile board`) links to {fb[0]:,} B, "
+          f"target ≤ {BOARD_FLASH_MAX:,} B: "
+          + ("met" if fb[0] <= BOARD_FLASH_MAX else "not met"))
     p("")
     p("<!-- summary:end -->")
     p("")
@@ -222,13 +226,16 @@ def main():
     p("## Footprint")
     p("")
     p("Flash = text + data, RAM = data + bss (static; the stack comes on top), of the "
-      "release ELFs. `bench-qemu` for thumbv6m is linked for mps2-an386 (see above).")
+      "release ELFs (`speedybee-f405`: the size-optimised `board` profile it is flashed with). "
+      "`bench-qemu` for thumbv6m is linked for mps2-an386 (see above).")
     p("")
     p("| ELF | target | board | flash B | static RAM B |")
     p("| --- | --- | --- | ---: | ---: |")
     for name in sorted(elf):
         b, t = name.split(".", 1)
-        board = "mps2-an386" if (t.startswith("thumbv7em") or b == "bench-qemu") else "microbit"
+        board = ("speedybee-f405-v4" if b == "speedybee-f405"
+                 else "mps2-an386" if (t.startswith("thumbv7em") or b == "bench-qemu")
+                 else "microbit")
         p(f"| {b} | {t} | {board} | {elf[name][0]:,} | {elf[name][1]:,} |")
     p("")
     p("State of the core (`size_of`, bytes, the same on both targets unless shown):")
