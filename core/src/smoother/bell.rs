@@ -327,21 +327,37 @@ impl Bell {
         p: Quat,
         source: &O,
     ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
-        if self.eval(camera, t_frame, v, source, false)?.fits {
+        let at_v = self.eval(camera, t_frame, v, source, false)?;
+        if at_v.fits {
             return Ok((v, CropStatus::Inside, 0, 0));
         }
         let at_p = self.eval(camera, t_frame, p, source, true)?;
         if !at_p.fits {
             return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
         }
+        // Bisection on f. Each rejected f is usually rejected by the same sample as the
+        // last rejection (the crop pokes out at one corner or edge): that sample is tried
+        // first, from the source row it had, and a full test runs only when it fits. Only
+        // a full test ever accepts an f, so the accepted orientation is verified exactly
+        // as before; the quick test only skips the rest of a test that fails anyway.
+        let mut last_failed = at_v.failed;
         let (mut lo, mut hi) = (0i32, ONE);
         for _ in 0..self.params.search_steps {
             let mid = lo + (hi - lo) / 2;
             let q = v.slerp(p, Q30::from_bits(mid));
-            if self.eval(camera, t_frame, q, source, false)?.fits {
+            let warp = FrameWarp::new(camera, t_frame, q, source);
+            if let Some((i, row)) = last_failed {
+                if !self.crop.sample_fits(&warp, i, row)? {
+                    lo = mid;
+                    continue;
+                }
+            }
+            let e = self.crop.evaluate(&warp, false)?;
+            if e.fits {
                 hi = mid;
             } else {
                 lo = mid;
+                last_failed = e.failed;
             }
         }
         let q = if hi == ONE {

@@ -88,6 +88,10 @@ pub struct CropEval {
     pub fits: bool,
     /// Samples evaluated.
     pub samples: u16,
+    /// The first sample that did not fit and the source row it was solved at (Px raw),
+    /// if any: the guarantee's search tests it first on the next orientation
+    /// ([`Crop::sample_fits`]), where it most likely fails again.
+    pub failed: Option<(u16, i32)>,
 }
 
 /// A checked crop for one camera: the rectangle, its samples and the regions.
@@ -197,6 +201,25 @@ impl Crop {
         self.run(warp, !full, |_, _| {})
     }
 
+    /// Whether sample `i` alone fits under `warp`, its row-time iteration started at
+    /// source row `guess` (Px raw); false for a sample index beyond [`Self::samples`].
+    /// A quick rejection before a full [`Self::evaluate`]: `false` here means the crop
+    /// does not fit (up to the rounding of the different starting row), while `true`
+    /// proves nothing — only a whole evaluation ever accepts an orientation, so the
+    /// guarantee is exactly that of [`Self::evaluate`].
+    pub fn sample_fits<O: OrientationSource + ?Sized>(
+        &self,
+        warp: &FrameWarp<'_, O>,
+        i: u16,
+        guess: i32,
+    ) -> Result<bool, WarpError> {
+        let Some(([x, y], _)) = self.sample(i) else {
+            return Ok(false);
+        };
+        let s = warp.solve(x, y, guess)?;
+        Ok(s.in_range && s.converged && self.regions.judge(s.src).fits)
+    }
+
     fn run<O: OrientationSource + ?Sized>(
         &self,
         warp: &FrameWarp<'_, O>,
@@ -227,6 +250,9 @@ impl Crop {
             e.overshoot = e.overshoot.max(j.overshoot);
             if !(j.fits && s.in_range && s.converged) {
                 e.fits = false;
+                if e.failed.is_none() {
+                    e.failed = Some((i, s.src[1]));
+                }
                 if stop_early {
                     break;
                 }

@@ -83,9 +83,12 @@ impl Regions {
             let out = (ilo - v).max(v - ihi).max(0);
             // Anything beyond 2 band widths reads as 2: then out < 2 b < 2^30 and the
             // shifted numerator < 2^60.
-            let b = self.band[axis] as i64;
-            let w = ((out.min(2 * b) << 30) + b / 2) / b;
-            protrusion = protrusion.max(w);
+            // Inside the inner region (out = 0) ω is 0 without the 64-bit division.
+            if out > 0 {
+                let b = self.band[axis] as i64;
+                let w = ((out.min(2 * b) << 30) + b / 2) / b;
+                protrusion = protrusion.max(w);
+            }
             overshoot = overshoot.max((lo - v).max(v - hi));
             let g = self.guard as i64;
             if v < lo + g || v > hi - g {

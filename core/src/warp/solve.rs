@@ -113,14 +113,16 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
             let (src, in_range) = self.project(self.relative_rotation(t)?, ray);
             it += 1;
             let step = (src[1] as i64 - y_row as i64).unsigned_abs();
-            // A step that stays on the same clamped row time has converged too.
-            let same_time = self.camera.row_time(self.t_frame, src[1]) == t;
-            if step <= TOLERANCE as u64 || same_time || it >= MAX_ITERATIONS {
+            // A step that stays on the same clamped row time has converged too (only
+            // looked at when the step is large: a row time is a 64-bit division).
+            let converged =
+                step <= TOLERANCE as u64 || self.camera.row_time(self.t_frame, src[1]) == t;
+            if converged || it >= MAX_ITERATIONS {
                 return Ok(SolvedPoint {
                     src,
                     row_time: t,
                     in_range,
-                    converged: step <= TOLERANCE as u64 || same_time,
+                    converged,
                     iterations: it,
                 });
             }
