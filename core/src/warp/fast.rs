@@ -84,7 +84,10 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
         })
     }
 
-    /// The forms of band k at point i of the current row.
+    /// The forms of band k at point i of the current row. Not inlined: it runs at a row's
+    /// start and on a band move only, and inlined its ray (loop-invariant in
+    /// [`Self::point`]'s band search) was hoisted into every point.
+    #[inline(never)]
     fn forms_at(&self, k: usize, i: u16) -> Forms {
         let nx = sat32(self.camera.ray(self.x0 + i as i32 * self.cell, 0)[0]);
         self.knots.forms(k, nx, self.ny, self.step)

@@ -42,8 +42,9 @@
 //! | α | Q30 in i32 | [0, 1] | 9.3·10⁻¹⁰ |
 
 use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
-use crate::math::q::{round_shift, sat32, shr_round};
+use crate::math::q::{round_shift, sat32};
 use crate::math::recip::recip;
+use crate::math::wide::mul_i32;
 use crate::time::{Duration, Instant};
 
 use super::{FrameWarp, OrientationSource, WarpError};
@@ -250,6 +251,14 @@ impl<'a, const K: usize> Knots<'a, K> {
     /// Solves the constraint in band k from its forms, or says which neighbour holds the
     /// source. `settle` forbids moving on (after the search has turned back), so the
     /// band's clamped solution is taken.
+    ///
+    /// i32 arithmetic with constant shifts: every product is one 32 × 32 → 64-bit
+    /// multiply shifted by a constant ([`mul_i32`]), and the two divisions (by B and by
+    /// d_z) normalise the dividend by the divisor's own leading zeros l before the
+    /// product with the reciprocal's mantissa (1/v = m · 2^−(63−l), [`recip`]), so that
+    /// a / v = (a · 2^s) · m · 2^−(63−l+s) has a shift independent of l. A dividend that
+    /// the normalisation would overflow is beyond the quotient's range (stated at each
+    /// use) and saturates instead.
     pub(crate) fn resolve(&self, k: usize, forms: &Forms, settle: bool) -> Resolve {
         let hi = |v: i64| (v >> 32) as i32;
         let f = &forms.f;
@@ -261,33 +270,54 @@ impl<'a, const K: usize> Knots<'a, K> {
         let up = self.knots.get(k + 1).unwrap_or(lo);
         let last_band = self.len.saturating_sub(2);
         let one = 1i32 << 30;
-        // i32 × i32 products (below 2^62) rounded back by a shift.
-        let mul = |a: i32, b: i32, s: u32| shr_round(a as i64 * b as i64, s);
+        // x·y / 2^s for i32 factors (the product below 2^62 is exact): floored, or
+        // rounded to nearest (the bias add cannot overflow below 2^62).
+        let mul_floor = |x: i32, y: i32, s: u32| mul_i32(x, y) >> s;
+        let mul = |x: i32, y: i32, s: u32| (mul_i32(x, y) + (1 << (s - 1))) >> s;
+        let d_eta = up.eta.saturating_sub(lo.eta);
         // α (Q30), whether it solves the constraint, whether y must come from the
         // projection (the time is clamped at the first or last knot).
-        let (alpha, converged, project_y) = match recip(b.max(0) as u32) {
+        // B (Q25) is taken below 2^30 (B < 32: far beyond any band, whose B is about
+        // Δη ≈ 10⁻²), so its leading zeros are l ≥ 2 and the dividends shift by l − 2.
+        let (alpha, converged, project_y) = match recip(b.clamp(0, (1 << 30) - 1) as u32) {
             None => (0, false, true),
             Some((m, sh)) => {
-                // α₀ = A/B: |A·m| < 2^63, sh ≥ 32.
-                let a0 = shr_round(a as i64 * m as i64, sh - 30);
+                // s = l − 2 with l = 63 − sh ∈ [2, 31]: B ∈ [2^(31−l), 2^(32−l)).
+                let s = 61u32.saturating_sub(sh);
+                // m' = ⌊m/2⌋ ∈ [2^30, 2^31), an i32 (the dropped bit is 2^−31 relative).
+                let m = (m >> 1) as i32;
+                // x / B in Q29 for |x| < 2B, else saturated (|x/B| ≥ 1): x·2^s <
+                // 2^(33−l+l−2) = 2^31 fits i32, and x/B · 2^29 = x·2^s · m · 2^(29 − sh − s)
+                // = x·2^s · m · 2^−32 = x·2^s · m' · 2^−31, below 2^62 / 2^31 = 2^31.
+                let over_b = |x: i32| -> i32 {
+                    let xs = x.wrapping_shl(s);
+                    if xs >> s != x {
+                        return if x < 0 { i32::MIN } else { i32::MAX };
+                    }
+                    mul_floor(xs, m, 31) as i32
+                };
+                // α₀ = A/B, Q29 (|α₀| < 4).
+                let a0 = over_b(a);
                 // Clearly in a neighbour (the correction below moves α by far less than
                 // 1/16 for a band of a few mrad): move on before correcting.
-                let margin = 1i64 << 26;
+                let margin = 1i32 << 25;
                 if !settle && a0 < -margin && k > 0 {
                     return Resolve::Down;
                 }
-                if !settle && a0 >= one as i64 + margin && k < last_band {
+                if !settle && a0 >= (one >> 1) + margin && k < last_band {
                     return Resolve::Up;
                 }
-                // Within [−1/16, 17/16) unless settled at the ends: i32 from here.
-                let a0 = sat32(a0);
-                // u = α₀ C / B with C = Δη Δd_z (Q28 · Q25 → Q25).
-                let c = sat32(mul(up.eta.saturating_sub(lo.eta), dz, 28));
-                let ac = sat32(mul(a0, c, 30));
-                let u = sat32(shr_round(ac as i64 * m as i64, sh - 30));
-                // α = α₀ (1 − u + u²); |u| ≪ 1.
-                let w = sat32(one as i64 - u as i64 + mul(u, u, 30));
-                let alpha = mul(a0, w, 30);
+                // u = α₀ C/B with C = Δη Δd_z: d_z/B (Q29) clamped to |·| ≤ 1 (it is
+                // Δd_z/B ≈ 0.4 in a band), C/B = Δη · d_z/B (Q28 · Q29 → Q27, |·| < 8)
+                // clamped to |·| ≤ 1/2 (a few 10⁻³ in a band), so |u| < 2 (Q30: i32), and
+                // u clamped to |u| ≤ 1/2 (the series below holds only for |u| ≪ 1).
+                let dzb = over_b(dz).clamp(-(1 << 29), (1 << 29) - 1);
+                let cb = (mul_floor(d_eta, dzb, 30) as i32).clamp(-(1 << 26), (1 << 26) - 1);
+                let u = (mul_floor(a0, cb, 26) as i32).clamp(-(1 << 29), (1 << 29) - 1);
+                // α = α₀ (1 − u + u²); w ∈ [3/4, 7/4] (|u| ≤ 1/2), u² ≤ 1/4: i32.
+                let w = one - u + mul_floor(u, u, 30) as i32;
+                // Q29 · Q30 → Q30; |α₀ w| < 4 · 7/4: i64.
+                let alpha = mul_floor(a0, w, 29);
                 if alpha < 0 && k > 0 && !settle {
                     return Resolve::Down;
                 }
@@ -305,19 +335,34 @@ impl<'a, const K: usize> Knots<'a, K> {
                 }
             }
         };
-        // v0 + α dv, both Q25; |α dv| ≤ |dv|.
+        // v0 + α dv, both Q25; α ∈ [0, 1] so |α dv| ≤ |dv| < 2^31.
         let lerp = |v0: i32, dv: i32| v0.saturating_add(mul(alpha, dv, 30) as i32);
         let z = lerp(z0, dz);
         let in_range = z >= Z_MIN;
-        let z = z.max(Z_MIN);
+        // d_z ∈ [1/8, 16) (Q25: [2^22, 2^29)); |d| < 12 for |n| < 8 and a rotation, so
+        // the upper clamp never acts on a ray of a checked grid.
+        let z = z.clamp(Z_MIN, (1 << 29) - 1);
         let x = lerp(x0, dx);
         let [fx, fy, cx, cy] = self.camera.k_raw();
-        // 1/z exists: z ≥ Z_MIN > 0.
+        // 1/z = m · 2^−sh with l = 63 − sh ∈ [3, 9] and m' = ⌊m/2⌋ as for B: v/z in Q28
+        // = v·2^(l−3) · m' · 2^−31 (v·2^(l−3) fits i32 when |v/z| < 8, since
+        // z ≥ 2^(31−l); else saturated to ±8: 8 focal lengths off axis, far outside any
+        // frame). 1/z exists: z ≥ Z_MIN > 0.
         let (zm, zsh) = recip(z as u32).unwrap_or((1 << 31, 31 + 25));
-        // pixel = f · (v/z) + c: v/z in Q28, saturated to i32 (|v/z| < 8: 8 focal
-        // lengths off axis, far outside any frame).
+        let zs = 60u32.saturating_sub(zsh);
+        let zm = (zm >> 1) as i32;
         let pixel = |v: i32, f: i32, c: i32| {
-            let vn = sat32(shr_round(v as i64 * zm as i64, zsh - 28));
+            let vs = v.wrapping_shl(zs);
+            let vn = if vs >> zs != v {
+                if v < 0 {
+                    i32::MIN
+                } else {
+                    i32::MAX
+                }
+            } else {
+                mul_floor(vs, zm, 31) as i32
+            };
+            // f (Px raw) · v/z (Q28) → Px raw.
             sat32(mul(f, vn, 28) + c as i64)
         };
         let src_x = pixel(x, fx, cx);
@@ -325,10 +370,11 @@ impl<'a, const K: usize> Knots<'a, K> {
             // d_y(α) = d_y,k + α Δd_y with d_y,k = A + η_k d_z,k and
             // Δd_y = Δη d_z,k + η_k Δd_z − B (the definitions of A and B).
             let dy0 = a as i64 + mul(lo.eta, z0, 28);
-            let ddy = mul(up.eta.saturating_sub(lo.eta), z0, 28) + mul(lo.eta, dz, 28) - b as i64;
+            let ddy = mul(d_eta, z0, 28) + mul(lo.eta, dz, 28) - b as i64;
             pixel(lerp(sat32(dy0), sat32(ddy)), fy, cy)
         } else {
-            sat32(lo.row as i64 + mul(alpha, up.row.saturating_sub(lo.row), 30))
+            lo.row
+                .saturating_add(mul(alpha, up.row.saturating_sub(lo.row), 30) as i32)
         };
         Resolve::Solved(KnotPoint {
             src: [src_x, src_y],
