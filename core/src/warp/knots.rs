@@ -40,6 +40,9 @@
 //! | cell / f_x (the step of n_x) | Q30 in i32 | < 2 (checked) | 9.3·10⁻¹⁰ |
 //! | η_k | Q28 in i32 | \|·\| < 8 | 3.7·10⁻⁹ |
 //! | α | Q30 in i32 | [0, 1] | 9.3·10⁻¹⁰ |
+//! | α₀ = A/B, d_z/B (in `Knots::resolve`) | Q29 in i32 | \|·\| < 4 (saturated beyond) | 1.9·10⁻⁹ |
+//! | C/B | Q27 in i32 | clamped to \|·\| ≤ 1/2 (a few 10⁻³ in a band) | 7.5·10⁻⁹ |
+//! | u = α₀ C/B, w = 1 − u + u² | Q30 in i32 | u clamped to \|u\| ≤ 1/2, w ∈ [3/4, 7/4] | 9.3·10⁻¹⁰ |
 
 use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
 use crate::math::q::{round_shift, sat32};
