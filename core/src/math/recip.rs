@@ -13,6 +13,8 @@
 //! top bit set and a shift: 1/v ≈ m · 2^−shift, m ∈ [2³¹, 2³²), shift = 63 − l ∈ [32, 63],
 //! relative error below 2⁻²⁸ (3.7·10⁻⁹; the Newton step only ever errs low).
 
+use crate::math::wide::mul_u32;
+
 /// The reciprocal of `v` as (m, shift) with 1/v ≈ m · 2^−shift (see the module docs);
 /// `None` for v = 0.
 #[inline(always)]
@@ -25,10 +27,13 @@ pub fn recip(v: u32) -> Option<(u32, u32)> {
     // vn ≥ 2^31, so the divisor is in [2^15, 2^16) (never zero) and s in (2^16, 2^17].
     let s = u32::MAX / (vn >> 16);
     // e = vn·s ≈ 2^48 (< 2^49); t = 2^49 − e ≈ 2^48 (1 + ε) > 0 since ε < 2^-14.
-    let e = vn as u64 * s as u64;
+    let e = mul_u32(vn, s);
     let t = (1u64 << 49).saturating_sub(e);
-    // s·(t / 2^17) ≈ 2^79 / vn ∈ (2^47, 2^48): below 2^49, no overflow.
-    let r = s as u64 * (t >> 17);
+    // s·(t / 2^17) ≈ 2^79 / vn ∈ (2^47, 2^48): below 2^49, no overflow. t / 2^17 fits
+    // u32: s ≥ (2^32 − 1)/⌊vn / 2^16⌋ − 1 ≥ 2^48/vn − 2, so e ≥ 2^48 − 2^33 and
+    // t ≤ 2^48 + 2^33 < 2^49, t / 2^17 < 2^32. Both products are 32 × 32 → 64 bits
+    // ([`mul_u32`]: UMULL on an M4, 16-bit halves instead of `__aeabi_lmul` on an M0).
+    let r = mul_u32(s, (t >> 17) as u32);
     // m = r / 2^16 ∈ (2^31, 2^32): 1/v = 2^l / vn = r · 2^(l − 79) = m · 2^(l − 63).
     Some(((r >> 16) as u32, 63 - l))
 }
