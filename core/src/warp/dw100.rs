@@ -110,31 +110,7 @@ pub fn encode(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::CameraConfig;
-    use crate::warp::VertexStatus;
-
-    fn cam(w: u32, h: u32) -> Camera {
-        {
-            let f = w.max(h).max(500) as f64;
-            Camera::new(&CameraConfig::pinhole(
-                w,
-                h,
-                f,
-                f,
-                (w as f64 - 1.0) / 2.0,
-                (h as f64 - 1.0) / 2.0,
-            ))
-            .unwrap()
-        }
-    }
-
-    fn v(x: f64, y: f64) -> Vertex {
-        Vertex {
-            x: (x * 65536.0) as i32,
-            y: (y * 65536.0) as i32,
-            status: VertexStatus::Valid,
-        }
-    }
+    use crate::warp::test_support::{cam, v};
 
     #[test]
     fn entry_layout_matches_the_kernel_doc() {

@@ -42,6 +42,8 @@ pub mod ldc;
 pub mod mesh;
 pub mod solve;
 pub mod strips;
+#[cfg(test)]
+mod test_support;
 pub mod wire;
 
 pub use knots::{KnotPoint, Knots, DEFAULT_KNOTS};
