@@ -32,12 +32,19 @@
 //! | timer wrap | the 32-bit µs timer passes 2³² | counted; time stays monotonic |
 //! | frame superseded | a VSYNC while the previous frame still waits | fallback table |
 //! | warp error | the strip build fails | fallback table |
+//! | smoother error | the virtual camera cannot step (e.g. a frame not after the last) | fallback table; the filter holds its orientation |
+//! | crop infeasible | not even the physical orientation keeps the crop inside the frame | counted; the physical orientation's table |
 //!
 //! The fallback is the last good table while it is at most `hold_frames` frames old,
 //! else the identity (no correction): never a table built from wrong orientations.
 //!
-//! The virtual camera is locked (the orientation at the first frame's mid-readout): the
-//! smoother (another branch) replaces [`Stabilizer::virtual_orientation`].
+//! The timeline holds the camera's motion, not the filter's attitude
+//! ([`CameraMotion`]): the strapdown of the bias-corrected gyro, so that the filter's
+//! gravity corrections never show as image motion; the filter's gravity reaches the
+//! virtual camera only through the timeline's up direction (the horizon lock). The
+//! virtual camera ([`VirtualCamera`]) is Bell et al.'s non-linear filter with the crop
+//! guarantee ([`crate::smoother::Bell`], zero lookahead: no frame is buffered), or locked
+//! to the first frame's mid-readout orientation.
 
 pub mod fifo_in;
 pub mod wire_out;
@@ -48,12 +55,13 @@ pub use wire_out::{stream_gwmt, StreamError};
 use heapless::spsc::Consumer;
 
 use crate::camera::Camera;
-use crate::fusion::{AnyFilter, FilterKind, OrientationFilter};
+use crate::fusion::{AnyFilter, CameraMotion, FilterKind, FusionParams, OrientationFilter};
 use crate::imu::{AccelRange, Calibration, GyroRange, LowpassInverse, RawSample};
 use crate::math::Quat;
+use crate::smoother::{Bell, BellParams, CropStatus, SmootherError};
 use crate::time::{Duration, Instant};
 use crate::timeline::{TimeMap, Timeline, TimelineError};
-use crate::warp::{FnSource, FrameWarp, StripTable};
+use crate::warp::{FnSource, FrameWarp, StripTable, WarpError};
 
 /// One IMU reading as the driver loop delivers it: the µs timer and the raw counts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -100,11 +108,46 @@ pub struct StabilizerConfig {
     pub frame_period_us: u32,
     /// The last good table stands in for at most this many frames, then the identity.
     pub hold_frames: u32,
+    /// The virtual camera.
+    pub virtual_camera: VirtualCamera,
 }
+
+/// The virtual camera the output view looks along.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VirtualCamera {
+    /// The orientation at the first frame's mid-readout, held: a tripod (the crop leaves
+    /// the frame as soon as the camera turns further than the margin).
+    Lock,
+    /// Bell, Troccoli & Pulli's non-linear filter with the crop guarantee, zero
+    /// lookahead ([`Bell`]).
+    Bell(BellParams),
+}
+
+/// Why a [`Stabilizer`] cannot be built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ConfigError {
+    /// The strips do not fit the image (0, or more than its height).
+    Strips(WarpError),
+    /// The smoother's parameters are out of range.
+    Smoother(SmootherError),
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Strips(e) => write!(f, "strip table: {e}"),
+            Self::Smoother(e) => write!(f, "virtual camera: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
 
 impl Default for StabilizerConfig {
     /// ±2000 °/s, ±16 g, identity calibration, Mahony with rest bias, 20 ms stall
-    /// timeout, 30 fps, hold the last good table for 3 frames.
+    /// timeout, 30 fps, hold the last good table for 3 frames, Bell's filter with a 10 %
+    /// crop per side.
     fn default() -> Self {
         Self {
             gyro_range: GyroRange::Dps2000,
@@ -116,6 +159,7 @@ impl Default for StabilizerConfig {
             stall_timeout_us: 20_000,
             frame_period_us: 33_333,
             hold_frames: 3,
+            virtual_camera: VirtualCamera::Bell(BellParams::default()),
         }
     }
 }
@@ -140,6 +184,12 @@ pub struct Faults {
     pub superseded_frames: u32,
     /// Strip builds that failed.
     pub warp_errors: u32,
+    /// Frames the virtual camera could not step (it held its orientation).
+    pub smoother_errors: u32,
+    /// Frames on which not even the physical orientation kept the crop inside the frame
+    /// (a rolling-shutter stretch larger than the margin): the table shows pixels from
+    /// outside the frame, by the smoother's reported overshoot.
+    pub crop_infeasible: u32,
     /// Wraps of the 32-bit µs timer.
     pub timer_wraps: u32,
     /// Frames answered with a fallback table.
@@ -199,6 +249,13 @@ impl Clock {
     }
 }
 
+/// Why a frame's table was not built.
+#[derive(Debug, Clone, Copy)]
+enum BuildError {
+    Warp(WarpError),
+    Smoother(SmootherError),
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Pending {
     frame: u32,
@@ -210,13 +267,15 @@ struct Pending {
 /// [`Stabilizer::new`]) or one filter type ([`Stabilizer::with_filter`]), which links
 /// only that filter's code — what a flash-limited board wants.
 ///
-/// Memory: everything is inline (`size_of::<Stabilizer<320, 32>>()` ≈ 15 KiB: the
-/// timeline, two strip tables — the current and the identity — and the filter).
+/// Memory: everything is inline (`size_of::<Stabilizer<320, 32>>()`: the timeline, two
+/// strip tables — the current and the identity —, the filter with its strapdown twin,
+/// and the virtual camera with its crop samples; the test
+/// `memory_of_a_board_configuration` states the number).
 #[derive(Debug, Clone)]
 pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     cfg: StabilizerConfig,
     camera: Camera,
-    filter: F,
+    motion: CameraMotion<F>,
     /// The inverse of the gyro's low-pass (`gyro_lowpass`), applied after the calibration.
     lowpass: LowpassInverse,
     timeline: Timeline<T>,
@@ -226,7 +285,7 @@ pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     last_vsync: Option<Instant>,
     frames: u32,
     pending: Option<Pending>,
-    locked: Option<Quat>,
+    virtual_camera: Virtual,
     table: StripTable<S>,
     /// Frame number of the table in `table` when it is good.
     good_frame: Option<u32>,
@@ -235,19 +294,33 @@ pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     faults: Faults,
 }
 
+/// The virtual camera's state.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per Stabilizer, inline by design (no allocator)
+enum Virtual {
+    /// Locked, once the first frame has been built.
+    Lock(Option<Quat>),
+    Bell(Bell),
+}
+
 impl<const T: usize, const S: usize> Stabilizer<T, S> {
     /// A stabilizer for `camera` with the filter `cfg.filter` (rest bias per
-    /// `cfg.rest_bias`); None when `S` strips do not fit the image (0 or more than its
-    /// height).
-    pub fn new(cfg: StabilizerConfig, camera: Camera) -> Option<Self> {
+    /// `cfg.rest_bias`); an error when `S` strips do not fit the image (0 or more than
+    /// its height) or the virtual camera's parameters are out of range.
+    pub fn new(cfg: StabilizerConfig, camera: Camera) -> Result<Self, ConfigError> {
         Self::with_filter(cfg, camera, AnyFilter::new(cfg.filter, cfg.rest_bias))
     }
 }
 
 impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     /// A stabilizer for `camera` fusing with `filter` (`cfg.filter` and `cfg.rest_bias`
-    /// are not used); None when `S` strips do not fit the image.
-    pub fn with_filter(cfg: StabilizerConfig, camera: Camera, filter: F) -> Option<Self> {
+    /// are not used; the filter's gaps follow [`FusionParams::default`]); errors as
+    /// [`Stabilizer::new`].
+    pub fn with_filter(
+        cfg: StabilizerConfig,
+        camera: Camera,
+        filter: F,
+    ) -> Result<Self, ConfigError> {
         let fixed = FnSource(|_| Ok::<Quat, TimelineError>(Quat::IDENTITY));
         let identity = StripTable::build(&FrameWarp::new(
             &camera,
@@ -255,11 +328,17 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
             Quat::IDENTITY,
             &fixed,
         ))
-        .ok()?;
-        Some(Self {
+        .map_err(ConfigError::Strips)?;
+        let virtual_camera = match cfg.virtual_camera {
+            VirtualCamera::Lock => Virtual::Lock(None),
+            VirtualCamera::Bell(p) => {
+                Virtual::Bell(Bell::new(&camera, &p).map_err(ConfigError::Smoother)?)
+            }
+        };
+        Ok(Self {
             cfg,
             camera,
-            filter,
+            motion: CameraMotion::new(filter, FusionParams::default()),
             lowpass: cfg.calibration.lowpass(),
             timeline: Timeline::new(cfg.time_map),
             clock: Clock::default(),
@@ -268,7 +347,7 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
             last_vsync: None,
             frames: 0,
             pending: None,
-            locked: None,
+            virtual_camera,
             table: identity.clone(),
             good_frame: None,
             identity,
@@ -287,9 +366,15 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
         &self.faults
     }
 
-    /// The current orientation estimate.
+    /// The filter's current attitude estimate (gravity-aligned).
     pub fn orientation(&self) -> Quat {
-        self.filter.orientation()
+        self.motion.attitude()
+    }
+
+    /// The camera's motion (strapdown of the bias-corrected gyro): the frame of the
+    /// timeline and of the virtual camera.
+    pub fn motion(&self) -> Quat {
+        self.motion.motion()
     }
 
     /// The timeline.
@@ -297,9 +382,13 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
         &self.timeline
     }
 
-    /// The virtual camera's orientation (locked: the first frame's). The smoother's hook.
+    /// The virtual camera's orientation of the last built frame, in the motion's frame
+    /// (None before the first).
     pub fn virtual_orientation(&self) -> Option<Quat> {
-        self.locked
+        match &self.virtual_camera {
+            Virtual::Lock(q) => *q,
+            Virtual::Bell(b) => b.virtual_orientation(),
+        }
     }
 
     /// Takes one IMU input.
@@ -329,12 +418,12 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
         let s = self
             .lowpass
             .apply(&self.cfg.calibration.apply(&raw.scaled()));
-        if self.filter.update(&s).is_err() {
+        if self.motion.update(&s).is_err() {
             self.faults.rejected_samples = self.faults.rejected_samples.saturating_add(1);
             warn!("IMU sample rejected (time not increasing)");
             return;
         }
-        if self.timeline.push(t, self.filter.orientation()).is_err() {
+        if self.timeline.push(t, self.motion.motion()).is_err() {
             self.faults.timeline_errors = self.faults.timeline_errors.saturating_add(1);
         }
         if self.stalled {
@@ -433,29 +522,57 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
         c.extend(now_us).0
     }
 
+    /// The virtual orientation of frame `p` (the smoother steps here, once per frame).
+    fn virtual_orientation_for(&mut self, p: Pending) -> Result<Quat, BuildError> {
+        match &mut self.virtual_camera {
+            Virtual::Lock(Some(q)) => Ok(*q),
+            Virtual::Lock(held) => {
+                let (a, b) = self.camera.readout_span(p.t);
+                let mid = a + Duration::from_nanos((b - a).nanos() / 2);
+                let q = self
+                    .timeline
+                    .orientation_at(mid)
+                    .map_err(|e| BuildError::Warp(WarpError::Orientation(e)))?;
+                *held = Some(q);
+                Ok(q)
+            }
+            Virtual::Bell(bell) => {
+                // Gravity, as the filter sees it now, in the motion's frame.
+                self.timeline.set_up(self.motion.up());
+                let out = bell
+                    .update(&self.camera, p.t, &self.timeline)
+                    .map_err(BuildError::Smoother)?;
+                if out.status == CropStatus::Infeasible {
+                    self.faults.crop_infeasible = self.faults.crop_infeasible.saturating_add(1);
+                    warn!(
+                        "frame {}: the crop does not fit even the physical view (overshoot {} px/65536)",
+                        p.frame, out.overshoot
+                    );
+                }
+                Ok(out.orientation)
+            }
+        }
+    }
+
     fn build(&mut self, p: Pending) {
-        let (a, b) = self.camera.readout_span(p.t);
-        let mid = a + Duration::from_nanos((b - a).nanos() / 2);
-        let qv = match self.locked {
-            Some(q) => Ok(q),
-            None => self.timeline.orientation_at(mid),
-        };
-        let built = qv
-            .map_err(crate::warp::WarpError::Orientation)
-            .and_then(|qv| {
-                StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
-                    .map(|t| (qv, t))
-            });
+        let built = self.virtual_orientation_for(p).and_then(|qv| {
+            StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
+                .map_err(BuildError::Warp)
+        });
         match built {
-            Ok((qv, table)) => {
-                self.locked = Some(qv);
+            Ok(table) => {
                 self.table = table;
                 self.good_frame = Some(p.frame);
                 self.done = Some((p.frame, p.t, WarpSource::Fresh));
             }
-            Err(e) => {
+            Err(BuildError::Warp(e)) => {
                 self.faults.warp_errors = self.faults.warp_errors.saturating_add(1);
                 warn!("frame {}: warp failed: {}", p.frame, e);
+                self.fallback(p);
+            }
+            Err(BuildError::Smoother(e)) => {
+                self.faults.smoother_errors = self.faults.smoother_errors.saturating_add(1);
+                warn!("frame {}: virtual camera held: {}", p.frame, e);
                 self.fallback(p);
             }
         }
@@ -494,8 +611,11 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
+
     use super::*;
     use crate::camera::CameraConfig;
+    use crate::warp::Strip;
     use heapless::spsc::Queue;
 
     const PERIOD_US: u32 = 1000;
@@ -723,5 +843,147 @@ mod tests {
         s.frame_start(t + 1000);
         assert_eq!(s.faults().superseded_frames, 1);
         assert_eq!(s.take_output().unwrap().source, WarpSource::LastGood);
+    }
+
+    /// The rotation angle between two orientations, rad.
+    fn angle(a: Quat, b: Quat) -> f64 {
+        let d = a.conj().mul(b).to_f64();
+        2.0 * (d[1] * d[1] + d[2] * d[2] + d[3] * d[3])
+            .sqrt()
+            .atan2(d[0].abs())
+    }
+
+    /// Feeds `n` samples (1 kHz from 1 s, VSYNC every FRAME_US) whose first reads
+    /// `first` and the others `rest`, and collects every finished frame's strip-3 table
+    /// entry.
+    fn frames(
+        s: &mut Stabilizer<128, 8>,
+        n: u32,
+        first: RawReading,
+        rest: RawReading,
+    ) -> heapless::Vec<Strip, 128> {
+        let mut out = heapless::Vec::new();
+        for k in 0..n {
+            let t = 1_000_000 + k * PERIOD_US;
+            let r = if k == 0 { first } else { rest };
+            s.push_imu(ImuInput::Sample(RawReading { timer_us: t, ..r }));
+            if k % 33 == 5 {
+                s.frame_start(t);
+            }
+            if let Some(f) = s.service(t) {
+                assert_eq!(f.source, WarpSource::Fresh);
+                let _ = out.push(f.table.strips()[3]);
+            }
+        }
+        out
+    }
+
+    /// A camera at rest whose first accelerometer sample was level and whose later ones
+    /// read a 2° tilt (a disturbed start): Mahony turns its attitude toward the tilt, but
+    /// the camera did not move, so neither does the image: every frame's table is the
+    /// same, bit for bit.
+    #[test]
+    fn gravity_corrections_do_not_move_the_image() {
+        let mut s = stabilizer();
+        let level = RawReading {
+            timer_us: 0,
+            gyro: [0; 3],
+            accel: [0, -8192, 0],
+        };
+        // Tilted by 2° about camera x: a = g [0, −cos 2°, −sin 2°], in counts at ±4 g.
+        let tilted = RawReading {
+            accel: [0, -8187, -286],
+            ..level
+        };
+        let before = {
+            let mut c = stabilizer();
+            c.push_imu(ImuInput::Sample(RawReading {
+                timer_us: 1_000_000,
+                ..level
+            }));
+            c.orientation()
+        };
+        let tables = frames(&mut s, 2000, level, tilted);
+        assert!(tables.len() >= 50, "{}", tables.len());
+        let same = |a: &Strip, b: &Strip| a.rotation == b.rotation && a.homography == b.homography;
+        assert!(
+            tables.iter().all(|t| same(t, &tables[0])),
+            "the image moved"
+        );
+        // The filter did correct: its attitude turned toward the tilt.
+        let turned = angle(before, s.orientation()).to_degrees();
+        assert!(turned > 0.5 && turned < 2.1, "attitude turned {turned}°");
+        assert_eq!(s.motion(), {
+            let mut c = stabilizer();
+            c.push_imu(ImuInput::Sample(RawReading {
+                timer_us: 1_000_000,
+                ..level
+            }));
+            c.motion()
+        });
+        // … and told the timeline where up is now.
+        let up = s.timeline().up().to_f64();
+        assert!((up[2].acos().to_degrees() - turned).abs() < 0.05, "{up:?}");
+    }
+
+    /// A 30 °/s turn for 2 s (60°, far beyond the 10 % crop's ~7°): Bell's filter
+    /// follows it and keeps the crop inside the frame; the lock stays where it was.
+    #[test]
+    fn the_virtual_camera_follows_a_turn_and_the_lock_does_not() {
+        let turn = RawReading {
+            timer_us: 0,
+            gyro: [0, 3930, 0],
+            accel: [0, -8192, 0],
+        };
+        let mut bell = stabilizer();
+        let _ = frames(&mut bell, 2000, turn, turn);
+        let lag = angle(bell.virtual_orientation().unwrap(), bell.motion()).to_degrees();
+        assert!(lag < 7.5, "Bell lags the camera by {lag}°");
+        assert_eq!(bell.faults().crop_infeasible, 0);
+        assert_eq!(bell.faults().smoother_errors, 0);
+        let mut lock = Stabilizer::<128, 8>::new(
+            StabilizerConfig {
+                virtual_camera: VirtualCamera::Lock,
+                ..bell.cfg
+            },
+            camera(),
+        )
+        .unwrap();
+        let _ = frames(&mut lock, 2000, turn, turn);
+        let held = angle(lock.virtual_orientation().unwrap(), lock.motion()).to_degrees();
+        assert!(
+            (held - 59.0).abs() < 2.0,
+            "the lock is {held}° from the camera"
+        );
+    }
+
+    #[test]
+    fn bad_virtual_camera_parameters_are_an_error() {
+        let p = BellParams {
+            search_steps: 0,
+            ..BellParams::default()
+        };
+        let cfg = StabilizerConfig {
+            virtual_camera: VirtualCamera::Bell(p),
+            ..StabilizerConfig::default()
+        };
+        assert_eq!(
+            Stabilizer::<128, 8>::new(cfg, camera()).err(),
+            Some(ConfigError::Smoother(SmootherError::BadParameter))
+        );
+        assert_eq!(
+            Stabilizer::<128, 0>::new(StabilizerConfig::default(), camera()).err(),
+            Some(ConfigError::Strips(WarpError::StripCount))
+        );
+    }
+
+    /// The RAM of the board's configuration (40 ms of timeline at 8 kHz, 32 strips,
+    /// Mahony): the budget is 16 KiB for the core.
+    #[test]
+    fn memory_of_a_board_configuration() {
+        use crate::fusion::Mahony;
+        let n = core::mem::size_of::<Stabilizer<320, 32, Mahony>>();
+        std::println!("Stabilizer<320, 32, Mahony>: {n} B");
+        assert!(n <= 16 * 1024, "{n} B");
     }
 }

@@ -8,7 +8,7 @@
 
 use heapless::HistoryBuf;
 
-use crate::math::{Quat, Q30};
+use crate::math::{Quat, Vec3, Q30};
 use crate::time::{Duration, Instant};
 
 /// Why a lookup or a push failed.
@@ -89,11 +89,16 @@ impl TimeMap {
     }
 }
 
+/// ẑ in Q30: up in a gravity-aligned (ENU) world.
+const UP: Vec3<Q30> = Vec3::<Q30>::from_bits([0, 0, 1 << 30]);
+
 /// A ring of the last `N` (t_imu, orientation) entries, in increasing time.
 #[derive(Debug, Clone)]
 pub struct Timeline<const N: usize> {
     ring: HistoryBuf<(Instant, Quat), N>,
     map: TimeMap,
+    /// The world's up direction in the entries' frame (see [`Timeline::set_up`]).
+    up: Vec3<Q30>,
 }
 
 impl<const N: usize> Default for Timeline<N> {
@@ -108,7 +113,21 @@ impl<const N: usize> Timeline<N> {
         Self {
             ring: HistoryBuf::new(),
             map,
+            up: UP,
         }
+    }
+
+    /// The world's up direction (against gravity) in the frame of the entries, Q30:
+    /// ẑ unless set.
+    pub fn up(&self) -> Vec3<Q30> {
+        self.up
+    }
+
+    /// Sets the up direction: the entries are the camera's motion (strapdown gyro), and
+    /// the fusion knows where gravity is in their frame
+    /// ([`crate::fusion::CameraMotion::up`]).
+    pub fn set_up(&mut self, up: Vec3<Q30>) {
+        self.up = up;
     }
 
     /// The clock map.

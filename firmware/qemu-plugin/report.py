@@ -177,11 +177,13 @@ def main():
         p(f"- Cortex-M0 {core_name}: {c:,.0f} instructions vs ahrs f32 {q:,.0f}: "
           f"{r:.2f}× fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
           + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
-    state = sizes["mahony_filter"] + sizes["timeline_40ms_8khz"] + sizes["strip_table_32"]
+    state = sizes["stabilizer_8khz_32_mahony"]
     mesh = sizes["mesh_table_16px_1280x720"]
-    p(f"- Core RAM (Mahony {sizes['mahony_filter']} B + 40 ms timeline at 8 kHz "
-      f"{sizes['timeline_40ms_8khz']:,} B + 32 strips {sizes['strip_table_32']:,} B): "
-      f"{state:,} B, target ≤ {CORE_RAM_MAX:,} B: "
+    p(f"- Core RAM (the board's `Stabilizer<320, 32, Mahony>`: a 40 ms timeline at 8 kHz "
+      f"{sizes['timeline_40ms_8khz']:,} B, two 32-strip tables of "
+      f"{sizes['strip_table_32']:,} B — the current and the identity —, Mahony "
+      f"{sizes['mahony_filter']} B with its strapdown twin, Bell's filter and its crop "
+      f"samples): {state:,} B, target ≤ {CORE_RAM_MAX:,} B: "
       + ("met" if state <= CORE_RAM_MAX else "not met")
       + f"; a whole 16-px 1280 × 720 mesh table is another {mesh:,} B (its own "
       "buffer, or streamed row by row to the warper).")

@@ -22,7 +22,7 @@
 use core::fmt;
 
 use gyrowarp_core::camera::{Camera, CameraConfig};
-use gyrowarp_core::fusion::FilterKind;
+use gyrowarp_core::fusion::{FilterKind, FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::{AccelRange, GyroRange};
 use gyrowarp_core::pipeline::{
     stream_gwmt, FrameOutput, ImuInput, RawReading, Stabilizer, StabilizerConfig, WarpSource,
@@ -52,8 +52,20 @@ const MAX_COLS: usize = 16;
 /// Capacity of the IMU queue between "interrupt" and main loop (inputs).
 const IMU_QUEUE: usize = 16;
 
-/// The pipeline as the replay runs it.
-pub type Replay = Stabilizer<TIMELINE, STRIPS>;
+/// The pipeline as the replay runs it: Mahony as its own type, as the board builds it
+/// (the run-time choice `AnyFilter` carries VQF's 1 KiB state, and the micro:bit's stack
+/// holds the Stabilizer — 4.4 KiB — while it is built and moved).
+pub type Replay = Stabilizer<TIMELINE, STRIPS, Mahony>;
+
+/// Mahony with the rest-bias estimator: what [`config`]'s `filter` and `rest_bias`
+/// select at run time, as its own type.
+fn mahony() -> Mahony {
+    let params = FusionParams {
+        rest: Some(RestParams::default()),
+        ..FusionParams::default()
+    };
+    Mahony::new(params, MahonyParams::default().into())
+}
 
 /// The replay's pipeline settings: the log's ranges, Mahony with rest bias, 30 fps.
 pub fn config() -> StabilizerConfig {
@@ -95,9 +107,12 @@ pub fn replay_text<W: fmt::Write>(out: &mut W) -> Result<bool, fmt::Error> {
         writeln!(out, "replay: camera refused")?;
         return Ok(false);
     };
-    let Some(mut s) = Replay::new(cfg, cam) else {
-        writeln!(out, "replay: stabilizer refused the strip count")?;
-        return Ok(false);
+    let mut s = match Replay::with_filter(cfg, cam, mahony()) {
+        Ok(s) => s,
+        Err(e) => {
+            writeln!(out, "replay: stabilizer refused: {e}")?;
+            return Ok(false);
+        }
     };
     writeln!(out, "{FRAME_HEADER}")?;
     let mut imu: Queue<ImuInput, IMU_QUEUE> = Queue::new();

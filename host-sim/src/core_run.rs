@@ -2,7 +2,9 @@
 //! code that runs on the drone, fed from the recording instead of the SPI bus.
 
 use anyhow::{bail, Context};
-use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter, Update};
+use gyrowarp_core::fusion::{
+    AnyFilter, CameraMotion, FilterKind, FusionParams, OrientationFilter, Update,
+};
 use gyrowarp_core::imu::{Calibration, CalibrationConfig, ImuAxes, ImuSample, LowpassInverse};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::{TimeMap, Timeline};
@@ -47,12 +49,22 @@ pub fn calibrated(cal: &Calibration, lp: &mut LowpassInverse, rec: &ImuRecord) -
 /// The orientations the core computed, one per accepted sample.
 #[derive(Debug, Clone, Default)]
 pub struct CoreRun {
-    /// (t_imu in s, q = R_wc as [w, x, y, z]) per accepted sample, the first included.
+    /// (t_imu in s, q = R_wc as [w, x, y, z]) per accepted sample, the first included:
+    /// the filter's attitude (gravity-aligned).
     pub orientations: Vec<(f64, [f64; 4])>,
+    /// The same instants, the camera's motion (the strapdown of the bias-corrected gyro,
+    /// [`CameraMotion::motion`]): what the warp and the smoother take.
+    pub motion: Vec<(f64, [f64; 4])>,
     /// Samples the filter rejected (time not increasing).
     pub rejected: usize,
     /// Gaps the filter held through.
     pub gaps: usize,
+}
+
+/// The core's filter of `kind` (default parameters, `rest_bias` on or off) with the
+/// strapdown of its bias-corrected gyro beside it, as the firmware's Stabilizer runs it.
+pub fn camera_motion(kind: FilterKind, rest_bias: bool) -> CameraMotion<AnyFilter> {
+    CameraMotion::new(AnyFilter::new(kind, rest_bias), FusionParams::default())
 }
 
 /// Runs the core's filter of `kind` over a whole log (IMU axes, IMU clock).
@@ -63,10 +75,11 @@ pub fn run_core(
     rest_bias: bool,
     progress: &ProgressBar,
 ) -> CoreRun {
-    let mut f = AnyFilter::new(kind, rest_bias);
+    let mut f = camera_motion(kind, rest_bias);
     let mut lp = cal.lowpass();
     let mut run = CoreRun {
         orientations: Vec::with_capacity(imu.len()),
+        motion: Vec::with_capacity(imu.len()),
         ..CoreRun::default()
     };
     for (i, rec) in imu.iter().enumerate() {
@@ -75,7 +88,8 @@ pub fn run_core(
                 if u == Update::Gap {
                     run.gaps += 1;
                 }
-                run.orientations.push((rec.t, f.orientation().to_f64()));
+                run.orientations.push((rec.t, f.attitude().to_f64()));
+                run.motion.push((rec.t, f.motion().to_f64()));
             }
             Err(_) => run.rejected += 1,
         }

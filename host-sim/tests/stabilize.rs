@@ -1,12 +1,13 @@
 //! Issue 5's numbers on the simulator's hover and fpv flights (30 s, seed 0) with a 10 %
 //! crop, the agreement of the core's filter with its f64 twin, and bad input.
 //!
-//! Measured (docs/ALGORITHMS.md § Smoother has the table): bell at zero lookahead
-//! reduces the jitter above 1 Hz by 19.9 dB on hover and −1.0 dB on fpv, the offline
-//! Gaussian by 35.4 and −0.6 dB, the low-pass by 16.3 and 0.8 dB, all with 0 crop
-//! violations; a lookahead of 3 frames reaches 20.6 and −0.2 dB. The issue's 20 dB at
-//! zero lookahead is not met: see `issue_target_20_db` (ignored) and
-//! `fpv_manoeuvres_leave_no_room_for_20_db`.
+//! Measured (docs/ALGORITHMS.md § Smoother has the table) on the camera's motion (the
+//! strapdown of the bias-corrected gyro, what the warp takes; `fusion::CameraMotion`):
+//! bell at zero lookahead reduces the jitter above 1 Hz by 18.7 dB on hover and −1.0 dB
+//! on fpv, the offline Gaussian by 35.1 and −0.5 dB, the low-pass by 16.6 and 0.8 dB, all
+//! with 0 crop violations; a lookahead of 3 frames reaches 19.4 and −0.2 dB, 8 frames
+//! 20.3 and 0.9 dB. The issue's 20 dB at zero lookahead is not met: see
+//! `issue_target_20_db` (ignored) and `fpv_manoeuvres_leave_no_room_for_20_db`.
 
 use gyrowarp_core::camera::ReadoutDirection;
 use gyrowarp_core::math::Quat;
@@ -77,7 +78,7 @@ const BELL: Smoother = Smoother::Bell {
 
 #[test]
 fn bell_removes_the_vibration_and_never_leaves_the_frame() {
-    for (scen, min_db) in [(Scenario::Hover, 19.5), (Scenario::Fpv, -2.0)] {
+    for (scen, min_db) in [(Scenario::Hover, 18.5), (Scenario::Fpv, -2.0)] {
         let ds = dataset(scen);
         let bell = measure(&ds, BELL);
         let gauss = measure(&ds, Smoother::Gaussian { sigma: 0.5 });
@@ -113,11 +114,13 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
     }
 }
 
-/// The issue's target. Not met by the causal filter on hover (19.9 dB) — its residual is
-/// the 1–2 Hz part of the yaw turns (0.33 of its 0.34 deg/s; the raw camera has 0.38
-/// there), which it cannot smooth without lagging out of the 10 % margin — nor by any
-/// smoother on fpv (manoeuvres above 1 Hz, `fpv_manoeuvres_leave_no_room_for_20_db`).
-/// Hover on seeds 1–3 is further off (7–13 dB, `hover_on_other_seeds`).
+/// The issue's target. Not met by the causal filter on hover (18.7 dB; it was 19.9 dB
+/// when the timeline held Mahony's attitude, whose accelerometer corrections added
+/// high-frequency rotation to the raw path that the filter then removed) — its residual
+/// is mostly the 1–2 Hz part of the yaw turns, which it cannot smooth without lagging out
+/// of the 10 % margin — nor by any smoother on fpv (manoeuvres above 1 Hz,
+/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 8.7–17.5 dB
+/// (`hover_on_other_seeds`).
 #[test]
 #[ignore]
 fn issue_target_20_db() {
@@ -277,26 +280,27 @@ fn lookahead_is_at_least_as_good_as_none() {
     for scen in [Scenario::Hover, Scenario::Fpv] {
         let ds = dataset(scen);
         let none = measure(&ds, BELL);
-        let k = 3u16;
-        let m = measure(
-            &ds,
-            Smoother::Bell {
-                lookahead: k,
-                horizon: HorizonLock::Off,
-            },
-        );
-        println!(
-            "{scen}: lookahead {k}: {:.2} dB (k = 0: {:.2} dB), lag {:.2} deg",
-            m.jitter_reduction_db, none.jitter_reduction_db, m.lag_deg
-        );
-        assert_eq!(m.crop_violations, 0, "{scen} k {k}: {m:?}");
-        assert_eq!(m.latency_frames, k as usize);
-        assert_eq!(m.frames, 900);
-        // Measured: hover 19.9 → 20.6 dB, fpv −1.0 → −0.2 dB (k = 8: 21.4, 0.9 dB).
-        assert!(
-            m.jitter_reduction_db >= none.jitter_reduction_db,
-            "{scen} k {k}: {m:?}"
-        );
+        for k in [3u16, 8] {
+            let m = measure(
+                &ds,
+                Smoother::Bell {
+                    lookahead: k,
+                    horizon: HorizonLock::Off,
+                },
+            );
+            println!(
+                "{scen}: lookahead {k}: {:.2} dB (k = 0: {:.2} dB), lag {:.2} deg",
+                m.jitter_reduction_db, none.jitter_reduction_db, m.lag_deg
+            );
+            assert_eq!(m.crop_violations, 0, "{scen} k {k}: {m:?}");
+            assert_eq!(m.latency_frames, k as usize);
+            assert_eq!(m.frames, 900);
+            // Measured: hover 18.7 → 19.4 dB (k = 3) → 20.3 dB (k = 8); fpv −1.0 → −0.2 → 0.9 dB.
+            assert!(
+                m.jitter_reduction_db >= none.jitter_reduction_db,
+                "{scen} k {k}: {m:?}"
+            );
+        }
     }
 }
 

@@ -14,12 +14,14 @@ pub mod driver;
 pub mod initial;
 pub mod madgwick;
 pub mod mahony;
+pub mod motion;
 pub mod rest;
 pub mod vqf;
 
 pub use driver::{Correction, Fusion, FusionParams, GyroSample, NoCorrection};
 pub use madgwick::{Madgwick, MadgwickParams};
 pub use mahony::{Mahony, MahonyParams};
+pub use motion::CameraMotion;
 pub use rest::{RestBias, RestParams};
 pub use vqf::{MagParams, Vqf, VqfParams};
 

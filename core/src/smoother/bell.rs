@@ -295,7 +295,7 @@ impl Bell {
                 )
             }
         };
-        let v = self.params.horizon.apply(v_prev.mul(dv));
+        let v = self.params.horizon.apply(v_prev.mul(dv), source.up());
         let (v, status, pull, overshoot) = self.guarantee(camera, t_frame, v, p, source)?;
         let applied = v_prev.conj().mul(v);
         self.state = Some(State {

@@ -1,9 +1,11 @@
 //! Horizon lock: the virtual camera's roll (and optionally its pitch) follows the gravity
 //! direction of the fusion, so that the horizon stays level through banked turns.
 //!
-//! The fusion's world frame has z up (ENU; Mahony and Madgwick hold the tilt to the
-//! accelerometer), so the up direction seen by the virtual camera is u = R_vᵀ ẑ
-//! ([`Quat::up_in_body`]). The camera is level in roll when its x axis is horizontal,
+//! The orientations the smoother reads are the camera's motion (the strapdown gyro,
+//! [`crate::fusion::CameraMotion`]), whose world frame is not exactly gravity-aligned;
+//! the source tells where up is in it, up_w ([`OrientationSource::up`](crate::warp::OrientationSource::up): the fusion's
+//! estimate, ẑ for a gravity-aligned source). The up direction seen by the virtual camera
+//! is u = R_vᵀ up_w. The camera is level in roll when its x axis is horizontal,
 //! u_x = 0 (with u_y < 0: up is −y, the top of the image):
 //!
 //! ```text
@@ -36,12 +38,13 @@ pub enum HorizonLock {
 }
 
 impl HorizonLock {
-    /// Levels `v` (R_v, camera to world).
-    pub fn apply(self, v: Quat) -> Quat {
+    /// Levels `v` (R_v, camera to world) against the world's up direction `up` (Q30,
+    /// unit, in the same world frame as `v`).
+    pub fn apply(self, v: Quat, up: Vec3<Q30>) -> Quat {
         if self == Self::Off {
             return v;
         }
-        let u = v.up_in_body().to_bits();
+        let u = v.conj().rotate(up).to_bits();
         let v = if u[0] == 0 && u[1] == 0 {
             v
         } else {
@@ -52,7 +55,7 @@ impl HorizonLock {
         if self == Self::Roll {
             return v;
         }
-        let u = v.up_in_body().to_bits();
+        let u = v.conj().rotate(up).to_bits();
         if u[1] == 0 && u[2] == 0 {
             return v;
         }
@@ -75,6 +78,10 @@ mod tests {
         ]))
     }
 
+    fn z() -> Vec3<Q30> {
+        Vec3::<Q30>::from_f64([0.0, 0.0, 1.0])
+    }
+
     fn rot(axis: [f64; 3], angle: f64) -> Quat {
         Quat::exp(Vec3::<Q30>::from_f64(axis.map(|a| a * angle / 2.0)))
     }
@@ -88,22 +95,39 @@ mod tests {
         let v = base
             .mul(rot([1.0, 0.0, 0.0], 0.17))
             .mul(rot([0.0, 0.0, 1.0], 0.35));
-        let r = HorizonLock::Roll.apply(v).up_in_body().to_f64();
+        let r = HorizonLock::Roll.apply(v, z()).up_in_body().to_f64();
         assert!(r[0].abs() < 1e-8 && r[1] < 0.0, "{r:?}");
         // Pitch kept: the up vector still has its z component.
         assert!((r[2] - 0.17f64.sin()).abs() < 1e-6, "{r:?}");
-        let rp = HorizonLock::RollPitch.apply(v);
+        let rp = HorizonLock::RollPitch.apply(v, z());
         let u = rp.up_in_body().to_f64();
         assert!(u[0].abs() < 1e-8 && u[2].abs() < 1e-8 && (u[1] + 1.0).abs() < 1e-8);
         // The levelled camera still looks north (heading kept): its z axis in the world.
         let fwd = rp.rotate(Vec3::<Q30>::from_f64([0.0, 0.0, 1.0])).to_f64();
         assert!((fwd[1] - 1.0).abs() < 1e-8, "{fwd:?}");
-        assert_eq!(HorizonLock::Off.apply(v), v);
+        assert_eq!(HorizonLock::Off.apply(v, z()), v);
         // Already level: unchanged to rounding.
-        let l = HorizonLock::RollPitch.apply(base).to_f64();
+        let l = HorizonLock::RollPitch.apply(base, z()).to_f64();
         let b = base.to_f64();
         for i in 0..4 {
             assert!((l[i] - b[i]).abs() < 1e-8);
+        }
+    }
+
+    /// The same view in a world frame turned by C (the motion's frame, whose up is C ẑ):
+    /// the lock gives C times the lock in the gravity-aligned frame.
+    #[test]
+    fn an_up_direction_in_a_turned_frame_levels_alike() {
+        let c = rot([0.6, -0.8, 0.0], 0.05);
+        let up = c.rotate(z());
+        let v = level_north()
+            .mul(rot([1.0, 0.0, 0.0], 0.1))
+            .mul(rot([0.0, 0.0, 1.0], 0.3));
+        for lock in [HorizonLock::Roll, HorizonLock::RollPitch] {
+            let want = c.mul(lock.apply(v, z())).to_f64();
+            let got = lock.apply(c.mul(v), up).to_f64();
+            let dot: f64 = (0..4).map(|i| want[i] * got[i]).sum();
+            assert!(1.0 - dot.abs() < 1e-14, "{lock:?}: {want:?} vs {got:?}");
         }
     }
 }

@@ -190,7 +190,11 @@ impl<const N: usize> Lookahead<N> {
                 };
             }
         };
-        let v = self.bell.params().horizon.apply(self.smooth(c.orientation));
+        let v = self
+            .bell
+            .params()
+            .horizon
+            .apply(self.smooth(c.orientation), source.up());
         let output = self
             .bell
             .guarantee(camera, now.t_frame, v, c.physical, source)

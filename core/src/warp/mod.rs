@@ -51,7 +51,7 @@ pub use mesh::{MeshFit, MeshGrid, MeshStats, MeshTable, Vertex, VertexStatus};
 pub use solve::{FrameWarp, SolvedPoint};
 pub use strips::{Homography, Strip, StripTable};
 
-use crate::math::Quat;
+use crate::math::{Quat, Vec3, Q30};
 use crate::time::Instant;
 use crate::timeline::{Timeline, TimelineError};
 
@@ -115,6 +115,14 @@ pub trait OrientationSource {
         let _ = (a, b, out);
         None
     }
+
+    /// The world's up direction (against gravity) in the frame of these orientations,
+    /// Q30 unit vector: ẑ for a gravity-aligned source (the default), the fusion's
+    /// estimate for a timeline of the camera's motion ([`crate::fusion::CameraMotion`]).
+    /// The horizon lock levels against it.
+    fn up(&self) -> Vec3<Q30> {
+        Vec3::<Q30>::from_bits([0, 0, 1 << 30])
+    }
 }
 
 impl<const N: usize> OrientationSource for Timeline<N> {
@@ -124,6 +132,10 @@ impl<const N: usize> OrientationSource for Timeline<N> {
 
     fn breakpoints(&self, a: Instant, b: Instant, out: &mut [Instant]) -> Option<usize> {
         Timeline::breakpoints(self, a, b, out)
+    }
+
+    fn up(&self) -> Vec3<Q30> {
+        Timeline::up(self)
     }
 }
 

@@ -18,6 +18,7 @@ use ahrs::Ahrs;
 use cortex_m_semihosting::{debug, hio, hprintln};
 use gyrowarp_core::fusion::{GyroIntegrator, Madgwick, Mahony};
 use gyrowarp_core::imu::ImuSample;
+use gyrowarp_core::pipeline::Stabilizer;
 use gyrowarp_core::timeline::Timeline;
 use gyrowarp_core::warp::{MeshTable, StripTable, Vertex};
 use gyrowarp_firmware::bench::{self, measure, FilterBench, FrameBench};
@@ -58,6 +59,12 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
         size_of::<Timeline<320>>()
     )?;
     writeln!(out, "size strip_table_32 {}", size_of::<StripTable<32>>())?;
+    // The whole pipeline of the board: 40 ms at 8 kHz, 32 strips, Mahony, Bell's filter.
+    writeln!(
+        out,
+        "size stabilizer_8khz_32_mahony {}",
+        size_of::<Stabilizer<320, 32, Mahony>>()
+    )?;
     writeln!(
         out,
         "size mesh_table_16px_1280x720 {}",

@@ -206,11 +206,11 @@ fn main() -> ! {
         ..FusionParams::default()
     };
     let mahony = Mahony::new(params, MahonyParams::default().into());
-    let Some(mut stabilizer) =
-        Stabilizer::<TIMELINE, STRIPS, Mahony>::with_filter(cfg, camera, mahony)
-    else {
-        defmt::panic!("strip count does not fit the camera");
-    };
+    let mut stabilizer =
+        match Stabilizer::<TIMELINE, STRIPS, Mahony>::with_filter(cfg, camera, mahony) {
+            Ok(s) => s,
+            Err(e) => defmt::panic!("pipeline refused: {}", e),
+        };
 
     // The IMU queue: 'static, its producer moves into the handler's state.
     let Some(imu_queue) = cortex_m::singleton!(: ImuQueue = Queue::new()) else {

@@ -483,8 +483,10 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
          `gyrowarp warp --model model.toml` writes, interpolated as a hardware warper does), \
          against the lab's f64 prediction of the same model. With the strapdown filter (`gyro`, \
          the lab's own physics) every difference is the core's calibration, clock, lens and \
-         tables; with the default filter (`vqf`) it also holds what its accelerometer \
-         correction does to the motion between frames.",
+         tables; with the default filter (`vqf` with its bias estimators) it also holds what \
+         its gyro-bias estimate does to the motion between frames (the core warps with the \
+         strapdown of the bias-corrected gyro, so the accelerometer correction never moves \
+         the image).",
     );
     h.table(
         &[

@@ -80,7 +80,8 @@ pub struct ResidualsArgs {
     through_core: bool,
     /// The core's filter for --through-core. The default, `gyro` (strapdown), is the
     /// lab's own physics, so the difference is the core's calibration, clock, lens and
-    /// tables; `vqf` or `mahony` add their accelerometer correction.
+    /// tables; with another filter only its gyro-bias estimate (--rest-bias) changes the
+    /// tables (the core warps with the camera's motion, not the filter's attitude).
     #[arg(long, value_enum, default_value_t = Fusion::Gyro, requires = "through_core")]
     fusion: Fusion,
     /// With --through-core: the core's rest detection and online gyro bias.

@@ -7,7 +7,6 @@ use std::collections::VecDeque;
 
 use anyhow::{bail, Context};
 use gyrowarp_core::camera::{Camera, ReadoutDirection};
-use gyrowarp_core::fusion::{AnyFilter, OrientationFilter};
 use gyrowarp_core::math::{Quat, Q30};
 use gyrowarp_core::smoother::{BellParams, CropParams, FrameOutput, HorizonLock, Lookahead};
 use gyrowarp_core::time::Instant;
@@ -15,7 +14,7 @@ use gyrowarp_core::timeline::Timeline;
 use nalgebra::UnitQuaternion;
 
 use super::{core_camera, WarpSettings, WARP_TIMELINE};
-use crate::core_run::{calibrated, core_calibration, run_core};
+use crate::core_run::{calibrated, camera_motion, core_calibration, run_core};
 use crate::dataset::{Dataset, FrameRecord};
 use crate::reference::smoother::{gaussian, lowpass, RefCrop, RefCropParams};
 use crate::reference::warp::{Readout, RefCamera};
@@ -106,7 +105,8 @@ pub fn ref_camera(ds: &Dataset, direction: ReadoutDirection) -> RefCamera {
     )
 }
 
-/// The core's orientations (its own filter over the whole log) as an f64 timeline.
+/// The core's camera motion (the strapdown of its filter's bias-corrected gyro over the
+/// whole log, what its warp takes) as an f64 timeline.
 pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<ReferenceTimeline> {
     let (cal, _) = core_calibration(&ds.camera)?;
     let run = run_core(
@@ -117,7 +117,7 @@ pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<Reference
         &indicatif::ProgressBar::hidden(),
     );
     let entries = run
-        .orientations
+        .motion
         .iter()
         .map(|&(t, q)| {
             (
@@ -202,7 +202,7 @@ pub fn stream_core(
                 .collect(),
         ),
     };
-    let mut f = AnyFilter::new(s.fusion.core(), s.rest_bias);
+    let mut f = camera_motion(s.fusion.core(), s.rest_bias);
     let mut tl: Box<Timeline<WARP_TIMELINE>> = Box::new(Timeline::new(map));
     let mut next = 0usize;
     let mut pending: VecDeque<usize> = VecDeque::new();
@@ -292,12 +292,14 @@ pub fn stream_core(
             continue;
         }
         let t_rec = Instant::from_secs_f64(rec.t);
-        tl.push(t_rec, f.orientation()).ok();
+        tl.push(t_rec, f.motion()).ok();
         while let Some(fr) = ds.frames.get(next) {
             let (_, last) = cam.lookup_span(Instant::from_secs_f64(fr.t));
             if map.imu_time(last) > t_rec {
                 break;
             }
+            // The fusion's gravity in the motion's frame, for the horizon lock.
+            tl.set_up(f.up());
             handle(&mut virt, &mut pending, Some(next), &tl)?;
             next += 1;
         }

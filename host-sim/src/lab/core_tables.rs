@@ -15,13 +15,15 @@
 //!
 //! Where they differ from the lab's residuals: the interpolation inside a cell (the
 //! balanced fit keeps it to a few hundredths of a pixel at 16-px cells), the fixed-point
-//! arithmetic (far smaller), and the filter. The lab's model is the gyro integral through
-//! every effect, so the comparison runs the core's strapdown filter (`gyro`) without the
-//! online bias by default: then every difference is the calibration, the clock, the lens
-//! or the table. With `--fusion vqf` (or `mahony`) the difference also shows what the
-//! filter's accelerometer correction does to the motion between frames (on the simulated
-//! hover it adds a few px over gaps of seconds: the corrections pull the inclination
-//! towards an accelerometer that also senses the hover's accelerations).
+//! arithmetic (far smaller), and the filter's bias estimate. The timeline of the core
+//! holds the camera's motion (the strapdown of the filter's bias-corrected gyro,
+//! `fusion::CameraMotion`), not the filter's attitude, so the accelerometer corrections
+//! do not move the image; the filter only enters through its gyro-bias estimate. The
+//! comparison runs the core's strapdown filter (`gyro`) without the online bias by
+//! default: then every difference is the calibration, the clock, the lens or the table.
+//! On the demo's 30 s hover every filter gives 0.6059 px (the lab's 0.6058 px), except
+//! `--fusion vqf --rest-bias`, 0.876 px: VQF's in-motion bias estimate is an error there
+//! (the recording has no gyro bias).
 
 use std::collections::{HashMap, HashSet};
 

@@ -1,7 +1,7 @@
 //! The non-linear filter in f64 (the core's `smoother::bell`, same equations, same
 //! decisions, same bisection sequence).
 
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 
 use super::crop::{RefCrop, RefCropParams};
 use super::horizon::Horizon;
@@ -101,6 +101,9 @@ pub struct RefBell {
     pub params: RefBellParams,
     /// State (None before the first frame).
     pub state: Option<RefState>,
+    /// The world's up direction in the orientations' frame (ẑ unless set; the core
+    /// reads it from its source, `OrientationSource::up`).
+    pub up: Vector3<f64>,
 }
 
 /// The middle row's instant.
@@ -167,6 +170,7 @@ impl RefBell {
             crop: RefCrop::new(camera, &params.crop)?,
             params: *params,
             state: None,
+            up: Vector3::z(),
         })
     }
 
@@ -240,7 +244,7 @@ impl RefBell {
             }
         };
         let first = self.state.is_none();
-        let v = self.params.horizon.apply(v_prev * dv);
+        let v = self.params.horizon.apply(v_prev * dv, &self.up);
         let (v, status, pull, overshoot) = guarantee(
             &self.crop,
             &cam,

@@ -1,4 +1,6 @@
-//! Horizon lock in f64 (the core's `smoother::horizon`): u = R_vᵀ ẑ; roll about camera z
+//! Horizon lock in f64 (the core's `smoother::horizon`): u = R_vᵀ up_w (up_w the world's
+//! up direction in the orientations' frame: ẑ when they are gravity-aligned, the
+//! fusion's estimate when they are the camera's motion); roll about camera z
 //! by φ = atan2(u_x, −u_y), then (optionally) pitch about camera x by −χ,
 //! χ = atan2(u_z, −u_y).
 
@@ -17,12 +19,12 @@ pub enum Horizon {
 }
 
 impl Horizon {
-    /// Levels v.
-    pub fn apply(self, v: UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    /// Levels v against the up direction `up_w` (unit, v's world frame).
+    pub fn apply(self, v: UnitQuaternion<f64>, up_w: &Vector3<f64>) -> UnitQuaternion<f64> {
         if self == Horizon::Off {
             return v;
         }
-        let up = |q: &UnitQuaternion<f64>| q.inverse() * Vector3::z();
+        let up = |q: &UnitQuaternion<f64>| q.inverse() * up_w;
         let u = up(&v);
         let v = if u.x == 0.0 && u.y == 0.0 {
             v

@@ -98,7 +98,11 @@ impl RefLookahead {
                 return (t, Err(e));
             }
         };
-        let v = self.bell.params.horizon.apply(self.smooth(&c.orientation));
+        let v = self
+            .bell
+            .params
+            .horizon
+            .apply(self.smooth(&c.orientation), &self.bell.up);
         let out = guarantee(
             &self.bell.crop,
             &self.bell.camera,
