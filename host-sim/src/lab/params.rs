@@ -23,6 +23,7 @@
 //! the model does not state (a `None` key) has its identity value (0).
 
 use crate::dataset::CameraModel;
+pub use crate::simulate::effects::Effect;
 
 /// One scalar parameter. The order is the column order of every Jacobian in the lab.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -187,99 +188,23 @@ impl Param {
     }
 }
 
-/// An effect of the catalog as the lab handles it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum LabEffect {
-    /// `gyro_bias`.
-    GyroBias,
-    /// `time_offset`.
-    TimeOffset,
-    /// `readout_time`.
-    ReadoutTime,
-    /// `focal_length`.
-    FocalLength,
-    /// `principal_point`.
-    PrincipalPoint,
-    /// `distortion`.
-    Distortion,
-    /// `imu_rotation`.
-    ImuRotation,
-    /// `gyro_scale`.
-    GyroScale,
-    /// `gyro_cross_axis`.
-    GyroCrossAxis,
-    /// `clock_drift`.
-    ClockDrift,
-    /// `gyro_lowpass`.
-    GyroLowpass,
-    /// `g_sensitivity`.
-    GSensitivity,
-    /// `imu_axes` (discrete).
-    ImuAxes,
-    /// `translation` (outside the rotation model).
-    Translation,
-}
+/// An effect of the catalog as the lab handles it: the simulator's catalog
+/// ([`Effect`]: names, syntax, ranges), with the lab's parameters below.
+pub type LabEffect = Effect;
 
-impl LabEffect {
-    /// The catalog in DESIGN.md's order.
-    pub const ALL: [LabEffect; 14] = [
-        LabEffect::GyroBias,
-        LabEffect::TimeOffset,
-        LabEffect::ReadoutTime,
-        LabEffect::FocalLength,
-        LabEffect::PrincipalPoint,
-        LabEffect::Distortion,
-        LabEffect::ImuRotation,
-        LabEffect::GyroScale,
-        LabEffect::GyroCrossAxis,
-        LabEffect::ClockDrift,
-        LabEffect::GyroLowpass,
-        LabEffect::GSensitivity,
-        LabEffect::ImuAxes,
-        LabEffect::Translation,
-    ];
-
-    /// The effects with continuous parameters (everything but `imu_axes` and
-    /// `translation`).
-    pub const CONTINUOUS: [LabEffect; 12] = [
-        LabEffect::GyroBias,
-        LabEffect::TimeOffset,
-        LabEffect::ReadoutTime,
-        LabEffect::FocalLength,
-        LabEffect::PrincipalPoint,
-        LabEffect::Distortion,
-        LabEffect::ImuRotation,
-        LabEffect::GyroScale,
-        LabEffect::GyroCrossAxis,
-        LabEffect::ClockDrift,
-        LabEffect::GyroLowpass,
-        LabEffect::GSensitivity,
-    ];
-
-    /// The catalog name (DESIGN.md).
-    pub fn name(self) -> &'static str {
-        match self {
-            LabEffect::GyroBias => "gyro_bias",
-            LabEffect::TimeOffset => "time_offset",
-            LabEffect::ReadoutTime => "readout_time",
-            LabEffect::FocalLength => "focal_length",
-            LabEffect::PrincipalPoint => "principal_point",
-            LabEffect::Distortion => "distortion",
-            LabEffect::ImuRotation => "imu_rotation",
-            LabEffect::GyroScale => "gyro_scale",
-            LabEffect::GyroCrossAxis => "gyro_cross_axis",
-            LabEffect::ClockDrift => "clock_drift",
-            LabEffect::GyroLowpass => "gyro_lowpass",
-            LabEffect::GSensitivity => "g_sensitivity",
-            LabEffect::ImuAxes => "imu_axes",
-            LabEffect::Translation => "translation",
+impl Effect {
+    /// The effects with continuous parameters, which the lab fits (all but `imu_axes`
+    /// and `translation`, the last two of [`Effect::ALL`]).
+    pub const CONTINUOUS: [Effect; 12] = {
+        // The first 12 of the catalog's order; the two discrete ones close it.
+        let mut out = [Effect::GyroBias; 12];
+        let mut i = 0;
+        while i < 12 {
+            out[i] = Effect::ALL[i];
+            i += 1;
         }
-    }
-
-    /// The effect of a catalog name.
-    pub fn from_name(name: &str) -> Option<LabEffect> {
-        LabEffect::ALL.into_iter().find(|e| e.name() == name)
-    }
+        out
+    };
 
     /// The scalar parameters of this effect (empty for `imu_axes` and `translation`).
     pub fn params(self) -> &'static [Param] {
@@ -336,12 +261,6 @@ impl LabEffect {
     }
 }
 
-impl std::fmt::Display for LabEffect {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
 /// The values of an effect's parameters in the model schema: `{"fx": …, "fy": …}` for
 /// focal_length, `{"cx": …, "cy": …}` for principal_point, an array for the vector
 /// effects and a number for the scalar ones.
@@ -391,6 +310,12 @@ pub fn fitted_effects(m: &CameraModel) -> Vec<LabEffect> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_continuous_effects_are_all_but_the_two_discrete_ones() {
+        assert_eq!(Effect::ALL[12..], [Effect::ImuAxes, Effect::Translation]);
+        assert!(Effect::CONTINUOUS.iter().all(|e| !e.params().is_empty()));
+    }
 
     #[test]
     fn indices_follow_all_and_set_get_round_trip() {

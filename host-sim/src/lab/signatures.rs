@@ -64,7 +64,7 @@ pub fn signature(e: LabEffect) -> &'static str {
 /// The motion (or data) that separates two effects whose projected signatures are
 /// nearly parallel in a recording.
 pub fn separated_by(a: LabEffect, b: LabEffect) -> &'static str {
-    use LabEffect::*;
+    use crate::simulate::effects::Effect::*;
     let key = if a <= b { (a, b) } else { (b, a) };
     match key {
         (TimeOffset, GyroLowpass) => {

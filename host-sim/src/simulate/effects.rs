@@ -104,6 +104,11 @@ impl Effect {
         }
     }
 
+    /// The effect of a catalog name.
+    pub fn from_name(name: &str) -> Option<Effect> {
+        Effect::ALL.into_iter().find(|e| e.name() == name)
+    }
+
     /// The value syntax, in words.
     pub fn syntax(self) -> &'static str {
         match self {
@@ -170,13 +175,10 @@ impl fmt::Display for Effect {
 impl FromStr for Effect {
     type Err = SimError;
     fn from_str(s: &str) -> Result<Self, SimError> {
-        Effect::ALL
-            .into_iter()
-            .find(|e| e.name() == s)
-            .ok_or_else(|| SimError::UnknownEffect {
-                name: s.to_string(),
-                valid: Effect::ALL.map(|e| e.name()).join(", "),
-            })
+        Effect::from_name(s).ok_or_else(|| SimError::UnknownEffect {
+            name: s.to_string(),
+            valid: Effect::ALL.map(|e| e.name()).join(", "),
+        })
     }
 }
 
