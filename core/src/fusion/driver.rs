@@ -25,8 +25,26 @@ use super::initial::initial_orientation;
 use super::rest::{RestBias, RestParams};
 use super::{FusionError, OrientationFilter, Update};
 
+/// How the driver forms q_{k−1} ⊗ exp(δ) (both follow ALGORITHMS.md's equation; they
+/// differ in rounding only).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Integration {
+    /// exp(δ) by [`Quat::exp_q58`] (Taylor series to 3·10⁻¹¹, its own renormalisation,
+    /// error feedback on its vector part), then the renormalised Hamilton product: about
+    /// 60 products of two i32.
+    ExpQ58,
+    /// [`Quat::step_q58`]: v = δ(1 − θ²/6) cut to Q36 with error feedback, one fused product and
+    /// renormalisation with error feedback on the quaternion (about 30 products); steps
+    /// with θ = |δ| > 2⁻⁵ rad (62 rad/s at 1 kHz) take [`Integration::ExpQ58`]'s path.
+    StepQ36,
+}
+
 /// What one filter adds to the strapdown integration.
 pub trait Correction {
+    /// The integration step this filter is run with (default [`Integration::ExpQ58`]).
+    const INTEGRATION: Integration = Integration::ExpQ58;
+
     /// Rate correction c_k in Rate raw units (Q25), added to the midpoint rate; it may
     /// update the correction's own state (e.g. an integral term).
     /// `q` is q_{k−1}, `dt` the interval in Q32 seconds.
@@ -48,7 +66,9 @@ pub trait Correction {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct NoCorrection;
 
-impl Correction for NoCorrection {}
+impl Correction for NoCorrection {
+    const INTEGRATION: Integration = Integration::StepQ36;
+}
 
 /// What a gyro sample stands for (ALGORITHMS.md, "Gyro integration").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -94,8 +114,13 @@ pub struct Fusion<C> {
     q: Quat,
     last_t: Option<Instant>,
     last_rate: Vec3<Rate>,
-    /// Error-feedback remainder of the exponential's vector part, Q58 (< 2^28).
+    /// Error-feedback remainder of the exponential's vector part, Q58 (< 2^28)
+    /// ([`Integration::ExpQ58`]).
     residual: [i64; 3],
+    /// Error-feedback remainder of v below Q36, in Q58 ([0, 2^22); [`Integration::StepQ36`]).
+    delta_residual: [i32; 3],
+    /// Error-feedback remainder of q below Q30, in Q66 ([0, 2^36); [`Integration::StepQ36`]).
+    q_residual: [i64; 4],
     /// Error-feedback remainder of dt, in Q62 s (< 2^30): a constant 1 ms is not a whole
     /// number of 2⁻³² s, and rounding it the same way at every step would bias the
     /// integrated angle by 7·10⁻⁸ relative.
@@ -114,6 +139,8 @@ impl<C: Correction> Fusion<C> {
             last_t: None,
             last_rate: Vec3::<Rate>::ZERO,
             residual: [0; 3],
+            delta_residual: [0; 3],
+            q_residual: [0; 4],
             dt_residual: 0,
             rest: params.rest.map(RestBias::new),
             max_dt: params.max_dt,
@@ -134,11 +161,33 @@ impl<C: Correction> Fusion<C> {
 
     fn restart(&mut self, s: &ImuSample) {
         self.last_t = Some(s.t);
-        self.residual = [0; 3];
+        self.clear_residuals();
         if let Some(r) = self.rest.as_mut() {
             r.restart(s);
         }
         self.last_rate = s.gyro.saturating_sub(self.gyro_bias());
+    }
+
+    fn clear_residuals(&mut self) {
+        self.residual = [0; 3];
+        self.delta_residual = [0; 3];
+        self.q_residual = [0; 4];
+    }
+
+    /// q_{k−1} ⊗ exp(δ) for δ in Q58, by the filter's [`Integration`].
+    fn integrate(&mut self, delta: [i64; 3]) -> Quat {
+        if C::INTEGRATION == Integration::StepQ36 {
+            if let Some(q) = self
+                .q
+                .step_q58(delta, &mut self.delta_residual, &mut self.q_residual)
+            {
+                return q;
+            }
+            // A large step (or a quaternion off the unit sphere): the general path, which
+            // starts its own error feedback afresh.
+            self.clear_residuals();
+        }
+        self.q.mul(Quat::exp_q58(delta, &mut self.residual))
     }
 
     /// δ = (rate sum) · dt / 4 with 28 extra fraction bits (Q58), exact.
@@ -194,7 +243,7 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
         };
         let sum: [i64; 3] = core::array::from_fn(|i| a[i] as i64 + b[i] as i64 + 2 * c[i]);
         let delta = Self::half_angle_q58(sum, dt_q);
-        let q_pred = self.q.mul(Quat::exp_q58(delta, &mut self.residual));
+        let q_pred = self.integrate(delta);
         self.q = self.correction.post_step(self.q, q_pred, s, dt_q);
         self.last_t = Some(s.t);
         self.last_rate = rate;

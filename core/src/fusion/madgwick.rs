@@ -13,7 +13,7 @@ use crate::math::q::{round_shift, sat32};
 use crate::math::wide::mul_i32_u32;
 use crate::math::{Quat, Rate, Vec3, Q30};
 
-use super::driver::{Correction, Fusion};
+use super::driver::{Correction, Fusion, Integration};
 
 /// Madgwick's gain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -107,6 +107,8 @@ fn magnetic_gradient(q: [i64; 4], d: [i64; 2], f: [i64; 3]) -> [i64; 4] {
 }
 
 impl Correction for MadgwickCorrection {
+    const INTEGRATION: Integration = Integration::StepQ36;
+
     fn post_step(&mut self, q_prev: Quat, q_pred: Quat, s: &ImuSample, dt: u32) -> Quat {
         let q = q_prev.to_bits().map(|v| v as i64);
         let mut g = [0i64; 4];

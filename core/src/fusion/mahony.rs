@@ -18,7 +18,7 @@ use crate::math::wide::{mul_i32, mul_i32_u32, mul_u32};
 use crate::math::{Quat, Rate, Vec3};
 use fixed::types::I16F16;
 
-use super::driver::{Correction, Fusion};
+use super::driver::{Correction, Fusion, Integration};
 
 /// Mahony gains. Q16.16 gains cover 0…32767 with 1.5·10⁻⁵ resolution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,6 +81,8 @@ impl MahonyCorrection {
 pub type Mahony = Fusion<MahonyCorrection>;
 
 impl Correction for MahonyCorrection {
+    const INTEGRATION: Integration = Integration::StepQ36;
+
     fn rate_correction(&mut self, q: Quat, s: &ImuSample, dt: u32) -> [i64; 3] {
         let Some(a) = s.accel.and_then(|a| a.normalize()) else {
             // No direction to correct toward: the integral term still applies.

@@ -14,7 +14,7 @@ use super::mat3::Mat3;
 use super::q::{round_shift, sat32, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
-use super::wide::mul_i32;
+use super::wide::{mul_i32, mul_u32};
 
 /// A unit quaternion [w, x, y, z] in Q30.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -294,6 +294,104 @@ impl Quat {
         // hover), leaving it to the product alone made the gyro and Mahony orientations
         // agree 10–25× worse (0.2″ → 2.1″, 0.1″ → 3.1″), so the ~100 instructions stay.
         Self::renormalize_raw([c, v[0] as i64, v[1] as i64, v[2] as i64])
+    }
+
+    /// One integration step q ⊗ exp(δ) for a small half-angle vector δ given in Q58 (the
+    /// integrator's exact product ω·dt, as for [`Quat::exp_q58`]), renormalised, with
+    /// error feedback — without forming exp(δ) or calling a normalisation:
+    ///
+    /// ```text
+    /// θ² = |δ|²,  v = δ (1 − θ²/6),  α = −θ²/2 + θ⁴/24 − (|q|² − 1)/2
+    /// q' = q + α q + q ⊗ [0, v]          (= q ⊗ [1 + α, v])
+    /// ```
+    ///
+    /// [1 − θ²/2 + θ⁴/24, δ(1 − θ²/6)] is exp(δ) to its first neglected terms: its norm
+    /// is 1 + O(θ⁶) and the angle it turns is short by θ⁵/60 (full angle), below 2⁻³¹ rad
+    /// at the window's edge θ = 2⁻⁵ and 2·10⁻¹⁵ rad at θ = 2.5·10⁻³ (5 rad/s at 1 kHz).
+    /// The term −(|q|² − 1)/2 is the one Newton step of the renormalisation
+    /// q·(3 − |q|²)/2 folded into the same scalar, so the product and the
+    /// renormalisation are one set of 16 + 4 products of two i32 (SMULL/SMLAL on a
+    /// Cortex-M4).
+    ///
+    /// Fixed point, with two error feedbacks:
+    /// - v is formed in Q58 (δ + `residual_v` − δ·θ²/6) and cut to Q36 (i32, resolution
+    ///   2⁻³⁶ ≈ 1.5·10⁻¹¹ rad, |v| < 2⁻⁵); the bits below go back into `residual_v`
+    ///   ([0, 2²²)). At 1 rad/s and 1 kHz the sinc term δθ²/6 is 1.4 Q36 units: rounded
+    ///   alike at every step it would shorten the angle by 6·10⁻¹² rad per step.
+    /// - each new component is q_i + Σ (Q30 × Q36 = Q66 products), cut at Q30 by a floor
+    ///   shift; the bits below ([0, 2³⁶)) go into `residual_q`, so the increments add up
+    ///   exactly to one Q30 unit however many steps are taken (a slow constant rate would
+    ///   otherwise lose the same fraction of a unit at every step).
+    ///
+    /// `None` (nothing changed) when θ > 2⁻⁵ rad (62 rad/s at 1 kHz) or
+    /// ||q|² − 1| ≥ 2⁻¹⁶: the caller takes the general [`Quat::exp_q58`] path.
+    #[inline]
+    pub fn step_q58(
+        self,
+        delta: [i64; 3],
+        residual_v: &mut [i32; 3],
+        residual_q: &mut [i64; 4],
+    ) -> Option<Self> {
+        // 2^32/6 rounded: t/6 = (t · INV6_Q32) >> 32.
+        const INV6_Q32: i32 = 715_827_883;
+        // δ + remainder in Q58 (|δ| < 2^62 from the clamped rate sum, remainder < 2^22).
+        let acc: [i64; 3] = core::array::from_fn(|i| delta[i] + residual_v[i] as i64);
+        if acc.iter().any(|&a| (a >> 22) != (a >> 22) as i32 as i64) {
+            return None; // a component ≥ 2^-5 rad
+        }
+        let d = acc.map(|a| (a >> 22) as i32); // δ in Q36
+                                               // θ² in Q72: three squares ≤ 2^62 each, summed in u64 (< 2^64).
+        let sq = |c: i32| mul_u32(c.unsigned_abs(), c.unsigned_abs());
+        let t72 = sq(d[0]) + sq(d[1]) + sq(d[2]);
+        if t72 > 1 << 62 {
+            return None; // θ > 2^-5
+        }
+        let t = (t72 >> 36) as i32; // θ² ≤ 2^-10: ≤ 2^26 in Q36
+        let q = self.to_bits();
+        // |q|² − 1 in Q60: four squares of near-unit i32 (< 2^61 each, sum < 2^63).
+        let n =
+            mul_i32(q[0], q[0]) + mul_i32(q[1], q[1]) + mul_i32(q[2], q[2]) + mul_i32(q[3], q[3])
+                - (1 << 60);
+        if n.unsigned_abs() >= 1 << 44 {
+            return None;
+        }
+        let t6 = (mul_i32(t, INV6_Q32) >> 32) as i32; // θ²/6, Q36 (< 2^24)
+                                                      // v = δ − δ·θ²/6 in Q58: d·t6 is Q72 (< 2^55), >> 14 to Q58; |v58| < 2^53.
+        let mut v = [0i32; 3];
+        for i in 0..3 {
+            let v58 = acc[i] - (mul_i32(d[i], t6) >> 14);
+            let bits = v58 >> 22; // |·| ≤ |δ| < 2^31
+            residual_v[i] = (v58 - (bits << 22)) as i32;
+            v[i] = bits as i32;
+        }
+        // α in Q36: θ²/2 = t/2; θ⁴/24 = t·(t/6)/4 (Q72 → Q36 is >> 36, /4 is >> 2);
+        // (|q|² − 1)/2: Q60 → Q36 is >> 24, /2 is >> 25. |α| < 2^25 + 2^19.
+        let alpha = -(t >> 1) + ((mul_i32(t, t6) + (1 << 37)) >> 38) as i32
+            - ((n + (1 << 24)) >> 25) as i32;
+        // q ⊗ [0, v] and α q in Q66: |q| ≈ 1, |v| ≤ θ ≤ 2^-5 → each sum of three
+        // products below 2^61, α q below 2^56, the remainder below 2^36: < 2^62, plain
+        // adds.
+        let p = |i: usize, j: usize| mul_i32(q[i], v[j]);
+        let inc = [
+            mul_i32(alpha, q[0]) - p(1, 0) - p(2, 1) - p(3, 2),
+            mul_i32(alpha, q[1]) + p(0, 0) + p(2, 2) - p(3, 1),
+            mul_i32(alpha, q[2]) + p(0, 1) - p(1, 2) + p(3, 0),
+            mul_i32(alpha, q[3]) + p(0, 2) + p(1, 1) - p(2, 0),
+        ];
+        let mut r = [0i32; 4];
+        for i in 0..4 {
+            let acc = inc[i] + residual_q[i];
+            let bits = acc >> 36; // |·| < 2^26
+            residual_q[i] = acc - (bits << 36);
+            // |q_i| ≤ 2^30 + 2^14 and |bits| < 2^26: no overflow.
+            r[i] = q[i] + bits as i32;
+        }
+        Some(Self {
+            w: r[0],
+            x: r[1],
+            y: r[2],
+            z: r[3],
+        })
     }
 
     /// log(q): the half-angle vector δ (rad, Q30) with exp(δ) = ±q, taken on the
