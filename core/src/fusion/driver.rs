@@ -231,7 +231,7 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
             }
         };
         let bias = match self.rest.as_mut() {
-            Some(r) => r.update(s, dt, dt_q),
+            Some(r) => r.update(s, dt),
             None => Vec3::<Rate>::ZERO,
         };
         let c = self.correction.rate_correction(self.q, s, dt_q);

@@ -112,7 +112,7 @@ impl Correction for MadgwickCorrection {
     fn post_step(&mut self, q_prev: Quat, q_pred: Quat, s: &ImuSample, dt: u32) -> Quat {
         let q = q_prev.to_bits().map(|v| v as i64);
         let mut g = [0i64; 4];
-        if let Some(a) = s.accel.and_then(|a| a.normalize()) {
+        if let Some(a) = s.accel.and_then(|a| a.direction()) {
             let v = q_prev.up_in_body().to_bits();
             let ab = a.to_bits();
             let f: [i64; 3] = core::array::from_fn(|i| v[i] as i64 - ab[i] as i64);

@@ -84,20 +84,32 @@ impl Correction for MahonyCorrection {
     const INTEGRATION: Integration = Integration::StepQ36;
 
     fn rate_correction(&mut self, q: Quat, s: &ImuSample, dt: u32) -> [i64; 3] {
-        let Some(a) = s.accel.and_then(|a| a.normalize()) else {
+        let Some(a) = s.accel.and_then(|a| a.direction()) else {
             // No direction to correct toward: the integral term still applies.
             return self.integral.map(|v| round_shift(v, GUARD));
         };
         let e = a.cross(q.up_in_body()).to_bits();
         let kp = self.p.kp.to_bits();
-        let ki = self.p.ki.to_bits();
         let lim = (self.p.integral_limit.to_bits().max(0) as i64) << GUARD;
+        // k_i·dt once per sample: Q16 × Q32 = Q48 (|·| < 2^63). When it fits 31 bits
+        // (k_i·dt < 2^-17, e.g. the default k_i up to dt = 1 ms... 8.2 ms at Q46 below),
+        // each increment k_i·dt·e is one 32 × 32-bit product; otherwise the general
+        // split product per component.
+        let ki_dt = mul_i32_u32(self.p.ki.to_bits(), dt);
+        // Q48 → Q46 (rounded): 2^-46 ≈ 1.4·10⁻¹⁴ s⁻¹ resolution, 2·10⁻⁹ of the default
+        // k_i·dt at 1 kHz.
+        let ki_dt46 = (ki_dt + 2) >> 2;
+        let small = ki_dt46 == ki_dt46 as i32 as i64;
         let mut c = [0i64; 3];
         for i in 0..3 {
-            // k_i·e: Q16 × Q30 = Q46 → Q45; |·| ≤ 2^62 + 2^0 fits after the shift. Then
-            // × dt (Q32) >> 32.
-            let ki_e = (mul_i32(ki, e[i]) + 1) >> 1;
-            let inc = mul_q32_wide(ki_e, dt);
+            let inc = if small {
+                // e (Q30) × k_i·dt (Q46) = Q76 → Q45 by >> 31 (|·| < 2^61, rounded).
+                (mul_i32(e[i], ki_dt46 as i32) + (1 << 30)) >> 31
+            } else {
+                // k_i·e: Q16 × Q30 = Q46 → Q45; then × dt (Q32) >> 32.
+                let ki_e = (mul_i32(self.p.ki.to_bits(), e[i]) + 1) >> 1;
+                mul_q32_wide(ki_e, dt)
+            };
             // |b_I| ≤ lim < 2^51 and |inc| < 2^61: the sum cannot wrap before the clamp.
             self.integral[i] = (self.integral[i] + inc).clamp(-lim, lim);
             // k_p·e: Q46 → Rate Q25 by >> 21 (|k_p e| < 2^62: the bias add is safe).

@@ -66,6 +66,12 @@ pub struct RestBias {
     /// 1/τ_lp and 1/τ_b in Q16 (s⁻¹): at most 1000 s⁻¹ (τ ≥ 1 ms), so below 2²⁶.
     inv_tau_lp: u32,
     inv_tau_b: u32,
+    /// The interval the gains below were computed for (ns; 0: none yet).
+    gain_dt: i64,
+    /// k = min(dt/τ_lp, 1) and min(dt/τ_b, 1) in Q30 for `gain_dt`: a steady sample rate
+    /// computes them once.
+    k_lp: i64,
+    k_b: i64,
     w_lp: [i64; 3],
     a_lp: Option<[i64; 3]>,
     bias: [i64; 3],
@@ -85,6 +91,9 @@ impl RestBias {
             p,
             inv_tau_lp: inv(p.tau_lp),
             inv_tau_b: inv(p.tau_bias),
+            gain_dt: 0,
+            k_lp: 0,
+            k_b: 0,
             w_lp: [0; 3],
             a_lp: None,
             bias: [0; 3],
@@ -113,21 +122,28 @@ impl RestBias {
         Vec3::<Rate>::from_bits(self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)))
     }
 
-    /// Takes sample k (interval `dt`, in Q32 seconds `dt_q`); returns b̂_k.
-    pub fn update(&mut self, s: &ImuSample, dt: Duration, dt_q: u32) -> Vec3<Rate> {
+    /// Takes sample k (interval `dt`); returns b̂_k.
+    pub fn update(&mut self, s: &ImuSample, dt: Duration) -> Vec3<Rate> {
         if !self.started {
             self.restart(s);
             return self.bias();
         }
-        let k_lp = gain_q30(dt_q, self.inv_tau_lp);
+        if dt.nanos() != self.gain_dt {
+            // dt in Q32 s, rounded (dt < 1 s: the driver has checked it against max_dt).
+            let dt_q = dt.to_secs_q32().unwrap_or(u32::MAX);
+            self.k_lp = gain_q30(dt_q, self.inv_tau_lp);
+            self.k_b = gain_q30(dt_q, self.inv_tau_b);
+            self.gain_dt = dt.nanos();
+        }
         let w = s.gyro.to_bits().map(|v| (v as i64) << GUARD);
-        low_pass(&mut self.w_lp, w, k_lp);
+        low_pass(&mut self.w_lp, w, self.k_lp);
         let gyro_still = below(w, self.w_lp, self.p.gyro_threshold.to_bits());
         let accel_still = match (s.accel, self.a_lp.as_mut()) {
             (Some(a), Some(lp)) => {
                 let a = a.to_bits().map(|v| (v as i64) << GUARD);
-                low_pass(lp, a, k_lp);
-                below(a, *lp, self.p.accel_threshold.to_bits())
+                low_pass(lp, a, self.k_lp);
+                // Only asked when the gyro is still (the state is updated either way).
+                gyro_still && below(a, *lp, self.p.accel_threshold.to_bits())
             }
             (Some(a), None) => {
                 // The accelerometer appeared after the start: initialise its state.
@@ -142,8 +158,7 @@ impl RestBias {
             Duration::ZERO
         };
         if self.learning() {
-            let k_b = gain_q30(dt_q, self.inv_tau_b);
-            low_pass(&mut self.bias, w, k_b);
+            low_pass(&mut self.bias, w, self.k_b);
         }
         self.bias()
     }
@@ -161,19 +176,21 @@ fn gain_q30(dt_q: u32, inv_tau_q16: u32) -> i64 {
 /// bits appended, so |target| < 2^51; x starts at a target (or 0) and each step moves it
 /// a fraction k ≤ 1 of the way to the next one, so it stays inside their range and
 /// |target − x| < 2^52 — no saturation is needed anywhere.
+///
+/// One 32 × 32-bit product per component: the difference (|·| < 2^52) is rounded to 22
+/// bits fewer (a rate's Q45 to Q23: |·| < 2^30 + 1) and k·Δ formed from that, then
+/// carried back to the state's format. A constant target is so approached to within two
+/// sample units (2⁻²⁴ rad/s = 6·10⁻⁸ rad/s, 2.4·10⁻⁷ m/s²), where a split product of the
+/// whole difference would cost two; with a noisy input the rounding averages out.
 fn low_pass(x: &mut [i64; 3], target: [i64; 3], k: i64) {
-    for i in 0..3 {
-        x[i] += mul_q30_wide(target[i] - x[i], k);
-    }
-}
-
-/// round(x · k / 2^30) for |x| < 2^52 and 0 ≤ k ≤ 2^30, with two 32 × 32-bit products:
-/// x = hi·2^30 + lo (|hi| < 2^22, 0 ≤ lo < 2^30), so x·k/2^30 = hi·k + lo·k/2^30.
-fn mul_q30_wide(x: i64, k: i64) -> i64 {
-    let hi = (x >> 30) as i32;
-    let lo = (x & ((1 << 30) - 1)) as i32;
     let k = k as i32;
-    mul_i32(hi, k) + ((mul_i32(lo, k) + (1 << 29)) >> 30)
+    for i in 0..3 {
+        // |target − x| < 2^52: rounded and shifted by 22 it fits i32.
+        let d = ((target[i] - x[i] + (1 << 21)) >> 22) as i32;
+        // d (state >> 22) × k (Q30) is the increment with 30 − 22 = 8 extra bits
+        // (|·| < 2^61): rounded >> 8.
+        x[i] += (mul_i32(d, k) + (1 << 7)) >> 8;
+    }
 }
 
 /// |a − b| < threshold (Euclidean), with a, b in guarded units (|a − b| < 2^52, see
@@ -203,14 +220,13 @@ mod tests {
         let mut r = RestBias::new(RestParams::default());
         let bias = [0.01, -0.02, 0.005];
         let dt = Duration::from_millis(1);
-        let dt_q = dt.to_secs_q32().unwrap();
         r.restart(&sample(0.0, bias));
         // Learning starts after 1.5 s; 18.5 s more are 9 time constants τ_b = 2 s.
         for k in 1..20_000 {
             // A little deterministic "noise" around the bias.
             let n = ((k * 7919) % 13) as f64 * 1e-4 - 6e-4;
             let g = [bias[0] + n, bias[1] - n, bias[2] + 0.5 * n];
-            r.update(&sample(k as f64 * 1e-3, g), dt, dt_q);
+            r.update(&sample(k as f64 * 1e-3, g), dt);
         }
         let b = r.bias().to_f64();
         for i in 0..3 {
@@ -223,7 +239,6 @@ mod tests {
     fn does_not_learn_while_moving() {
         let mut r = RestBias::new(RestParams::default());
         let dt = Duration::from_millis(1);
-        let dt_q = dt.to_secs_q32().unwrap();
         r.restart(&sample(0.0, [0.0; 3]));
         for k in 1..8000 {
             let t = k as f64 * 1e-3;
@@ -232,22 +247,27 @@ mod tests {
                 0.0,
                 0.0,
             ];
-            r.update(&sample(t, g), dt, dt_q);
+            r.update(&sample(t, g), dt);
             assert!(!r.learning(), "learned at t={t}");
         }
         assert_eq!(r.bias().to_f64(), [0.0; 3]);
     }
 
     #[test]
-    fn wide_multiply_is_exact() {
-        for &(x, k) in &[
-            (1i64 << 51, 1i64 << 30),
-            (-(1i64 << 51) + 12345, 3),
-            ((1i64 << 51) - 1, 1 << 30),
-            (987654321, 1 << 29),
+    fn low_pass_step_is_exact_to_two_sample_units() {
+        for &(x0, t, k) in &[
+            (0i64, (1i64 << 51) - 1, 1i64 << 30),
+            (-(1i64 << 51), (1i64 << 51) - 1, 3),
+            (12_345 << GUARD, -(987_654 << GUARD), 1 << 29),
+            (5 << GUARD, 5 << GUARD, 2_147_484),
         ] {
-            let want = ((x as i128 * k as i128) as f64 / 2f64.powi(30)).round() as i64;
-            assert!((mul_q30_wide(x, k) - want).abs() <= 1);
+            let mut x = [x0; 3];
+            low_pass(&mut x, [t; 3], k);
+            let want = x0 as f64 + (t - x0) as f64 * k as f64 / 2f64.powi(30);
+            assert!(
+                (x[0] as f64 - want).abs() <= (1 << GUARD) as f64,
+                "{x0} {t} {k}"
+            );
         }
     }
 }

@@ -180,8 +180,8 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
         (Some(&a), Some(&b)) => (a, b),
         _ => (ONE_Q30, ONE_Q30), // unreachable: idx ≤ 23
     };
-    // |hi − lo| < 2^26, pos < 2^27: the product is below 2^53.
-    let mut y: i64 = lo + (((hi - lo) * pos) >> 27);
+    // |hi − lo| < 2^26, pos < 2^27: both fit i32, the product is below 2^53.
+    let mut y: i64 = lo + (mul_i32((hi - lo) as i32, pos as i32) >> 27);
     let three = 3 * ONE_Q30;
     let mut i = 0;
     while i < 3 {
@@ -206,6 +206,43 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
         let m = round_shift(y * INV_SQRT2_Q30, 30);
         Some((sat32(m), -(exp2 - 1) / 2))
     }
+}
+
+/// 1/√(n/2⁶⁰) for n in [2⁵⁸, 2⁶²) (a sum of squares of block-normalised components, a
+/// value in [1/4, 4)), as (y, s): y in Q30 and s ∈ {29, 30} such that (c·y) >> s is
+/// c/√n in Q30 for every raw c. The sample path's form of [`inv_sqrt`]: the range is
+/// known, so the even normalisation is one comparison, everything else is u32 with
+/// 32 × 32-bit products, and two Newton steps follow the seed (relative error
+/// 1.5·10⁻³ → 3.4·10⁻⁶ → 1.7·10⁻¹¹, then the Q30 rounding of the steps: measured below
+/// 4·10⁻⁹). `None` outside the range.
+#[inline]
+pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
+    if !(1 << 58..1 << 62).contains(&n) {
+        return None;
+    }
+    // u = n/2^60 (·4 when below 1) in Q30: [2^30, 2^32), the bits below Q30 dropped
+    // (2⁻³⁰ relative at most).
+    let (u, s) = if n < 1 << 60 {
+        ((n >> 28) as u32, 29)
+    } else {
+        ((n >> 30) as u32, 30)
+    };
+    let off = u - (1 << 30); // [0, 3·2^30): cell (u − 1)·8 < 24, position in 27 bits
+    let idx = (off >> 27) as usize;
+    let pos = (off & ((1 << 27) - 1)) as i32;
+    let (Some(&lo), Some(&hi)) = (INV_SQRT_EDGES.get(idx), INV_SQRT_EDGES.get(idx + 1)) else {
+        return None; // unreachable: idx ≤ 23
+    };
+    // |hi − lo| < 2^26, pos < 2^27: the product < 2^53.
+    let mut y = (lo + (mul_i32((hi - lo) as i32, pos) >> 27)) as u32;
+    for _ in 0..2 {
+        // As in `inv_sqrt`: y ≤ 1.03·2^30, u < 2^32, every factor positive and below
+        // 2^32, 3 − u·y² in (0, 2^32): u32 products, no overflow.
+        let y2 = ((mul_u32(y, y) + (1 << 29)) >> 30) as u32;
+        let t = ((mul_u32(u, y2) + (1 << 29)) >> 30) as u32;
+        y = ((mul_u32(y, (3 << 30) - t) + (1 << 30)) >> 31) as u32;
+    }
+    Some((y as i32, s))
 }
 
 #[inline(always)]
@@ -282,6 +319,23 @@ mod tests {
         }
         assert_eq!(inv_sqrt(0, 30), None);
         assert_eq!(inv_sqrt(-5, 30), None);
+    }
+
+    #[test]
+    fn inv_sqrt_q60_over_its_range() {
+        let mut worst = 0.0f64;
+        let mut n: u64 = 1 << 58;
+        while n < 1 << 62 {
+            let (y, s) = inv_sqrt_q60(n).unwrap();
+            // (c·y) >> s = c/√n for c = 2^30 (any raw c scales alike).
+            let got = y as f64 * 2f64.powi(30 - s as i32);
+            let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
+            worst = worst.max(((got - want) / want).abs());
+            n += n / 997 + 12_345;
+        }
+        assert!(worst < 4e-9, "{worst}");
+        assert_eq!(inv_sqrt_q60((1 << 58) - 1), None);
+        assert_eq!(inv_sqrt_q60(1 << 62), None);
     }
 
     #[test]

@@ -103,6 +103,40 @@ impl<F: LeEqU32> Vec3<FixedI32<F>> {
     pub fn normalize(self) -> Option<Vec3<Q30>> {
         normalize_raw(self.to_bits().map(|v| v as i64)).map(Vec3::<Q30>::from_bits)
     }
+
+    /// The unit vector v/|v| in Q30 for the sample path, `None` for zero: the same block
+    /// floating point as [`Self::normalize`] on the i32 components, then
+    /// [`super::q::inv_sqrt_q60`] (two Newton steps instead of three, every shift
+    /// fixed): a quarter of the instructions on a Cortex-M4, for the accelerometer's
+    /// direction in Mahony's and Madgwick's corrections (agrees with [`Self::normalize`]
+    /// to a few Q30 units; a test).
+    pub fn direction(self) -> Option<Vec3<Q30>> {
+        let b = self.to_bits();
+        let m = b[0]
+            .unsigned_abs()
+            .max(b[1].unsigned_abs())
+            .max(b[2].unsigned_abs());
+        if m == 0 {
+            return None;
+        }
+        // Bring the largest magnitude to [2^29, 2^30): a left shift by lz − 2 ≥ 0, or
+        // (|v| ≥ 2^30 raw) one or two bits right, by a floor shift (direction error
+        // below 2⁻²⁹; a rounding add could wrap at i32::MAX).
+        let s = m.leading_zeros() as i32 - 2;
+        let c = if s >= 0 {
+            b.map(|v| v << s)
+        } else {
+            b.map(|v| v >> -s)
+        };
+        // Largest |c| in [2^29, 2^30]: Σc² in [2^58, 3·2^60], three squares ≤ 2^60.
+        let sq = |v: i32| mul_i32(v, v);
+        let (y, s) = super::q::inv_sqrt_q60((sq(c[0]) + sq(c[1]) + sq(c[2])) as u64)?;
+        // y = 1/√u ≤ 1 (Q30, up to rounding): |c·y| < 2^61, and the result, ≤ 1 in Q30
+        // up to rounding, fits i32.
+        Some(Vec3::<Q30>::from_bits(
+            c.map(|v| ((mul_i32(v, y) + (1 << (s - 1))) >> s) as i32),
+        ))
+    }
 }
 
 impl Vec3<Q30> {
@@ -178,6 +212,38 @@ mod tests {
             }
         }
         assert!(Vec3::<Rate>::ZERO.normalize().is_none());
+    }
+
+    #[test]
+    fn direction_agrees_with_normalize() {
+        let mut worst = 0i32;
+        for v in [
+            [1e-7, -2e-7, 3e-7],
+            [30.0, -40.0, 5.0],
+            [0.0, 0.0, -63.0],
+            [3e-8, 0.0, 0.0],
+            [0.3, 9.7, -1.1],
+            [-63.9, 63.9, -63.9],
+            [1.0, 1.0, 1.0],
+        ] {
+            let v = Vec3::<Rate>::from_f64(v);
+            let (a, b) = (
+                v.direction().unwrap().to_bits(),
+                v.normalize().unwrap().to_bits(),
+            );
+            for i in 0..3 {
+                worst = worst.max((a[i] - b[i]).abs());
+            }
+        }
+        assert!(worst <= 4, "{worst} Q30 units");
+        assert!(Vec3::<Rate>::ZERO.direction().is_none());
+        let m = Vec3::<Rate>::from_bits([i32::MIN, i32::MAX, i32::MIN])
+            .direction()
+            .unwrap();
+        let h = 1.0 / 3f64.sqrt();
+        for (got, want) in m.to_f64().into_iter().zip([-h, h, -h]) {
+            assert!((got - want).abs() < 4e-9);
+        }
     }
 
     #[test]
