@@ -17,6 +17,7 @@
 //! otherwise add up with the same sign at every step.
 
 use crate::imu::ImuSample;
+use crate::math::q::sat32;
 use crate::math::wide::mul_i32_u32;
 use crate::math::{Quat, Rate, Vec3};
 use crate::time::{Duration, Instant};
@@ -114,17 +115,20 @@ pub struct Fusion<C> {
     q: Quat,
     last_t: Option<Instant>,
     last_rate: Vec3<Rate>,
-    /// Error-feedback remainder of the exponential's vector part, Q58 (< 2^28)
-    /// ([`Integration::ExpQ58`]).
-    residual: [i64; 3],
+    /// Error-feedback remainder of the integration step: [`Integration::ExpQ58`]'s of
+    /// the exponential's vector part, Q58 (< 2^28), in the first three;
+    /// [`Integration::StepQ36`]'s of q below Q30, in Q66 ([0, 2^36)). A step that takes
+    /// the other path clears it first.
+    residual: [i64; 4],
     /// Error-feedback remainder of v below Q36, in Q58 ([0, 2^22); [`Integration::StepQ36`]).
-    delta_residual: [i32; 3],
-    /// Error-feedback remainder of q below Q30, in Q66 ([0, 2^36); [`Integration::StepQ36`]).
-    q_residual: [i64; 4],
+    v_residual: [i32; 3],
     /// Error-feedback remainder of dt, in Q62 s (< 2^30): a constant 1 ms is not a whole
     /// number of 2⁻³² s, and rounding it the same way at every step would bias the
     /// integrated angle by 7·10⁻⁸ relative.
     dt_residual: u64,
+    /// The last integrated interval in ns (0: none yet) and in Q62 s.
+    dt_nanos: i64,
+    dt_q62: u64,
     rest: Option<RestBias>,
     max_dt: Duration,
     gyro_sample: GyroSample,
@@ -138,10 +142,11 @@ impl<C: Correction> Fusion<C> {
             q: Quat::IDENTITY,
             last_t: None,
             last_rate: Vec3::<Rate>::ZERO,
-            residual: [0; 3],
-            delta_residual: [0; 3],
-            q_residual: [0; 4],
+            residual: [0; 4],
+            v_residual: [0; 3],
             dt_residual: 0,
+            dt_nanos: 0,
+            dt_q62: 0,
             rest: params.rest.map(RestBias::new),
             max_dt: params.max_dt,
             gyro_sample: params.gyro_sample,
@@ -169,9 +174,8 @@ impl<C: Correction> Fusion<C> {
     }
 
     fn clear_residuals(&mut self) {
-        self.residual = [0; 3];
-        self.delta_residual = [0; 3];
-        self.q_residual = [0; 4];
+        self.residual = [0; 4];
+        self.v_residual = [0; 3];
     }
 
     /// q_{k−1} ⊗ exp(δ) for δ in Q58, by the filter's [`Integration`].
@@ -179,7 +183,7 @@ impl<C: Correction> Fusion<C> {
         if C::INTEGRATION == Integration::StepQ36 {
             if let Some(q) = self
                 .q
-                .step_q58(delta, &mut self.delta_residual, &mut self.q_residual)
+                .step_q58(delta, &mut self.v_residual, &mut self.residual)
             {
                 return q;
             }
@@ -187,20 +191,30 @@ impl<C: Correction> Fusion<C> {
             // starts its own error feedback afresh.
             self.clear_residuals();
         }
-        self.q.mul(Quat::exp_q58(delta, &mut self.residual))
+        let [r0, r1, r2, _] = &mut self.residual;
+        let mut r = [*r0, *r1, *r2];
+        let e = Quat::exp_q58(delta, &mut r);
+        [*r0, *r1, *r2] = r;
+        self.q.mul(e)
     }
 
-    /// δ = (rate sum) · dt / 4 with 28 extra fraction bits (Q58), exact.
-    /// `sum` is (ω_{k−1} − b̂_{k−1}) + (ω_k − b̂_k) + 2c in Rate raw units.
-    fn half_angle_q58(sum: [i64; 3], dt: u32) -> [i64; 3] {
-        sum.map(|s| {
-            // Clamp the sum to twice the i32 range so that s >> 1 is an i32 and
-            // (s >> 1)·dt one 32 × 32-bit product (< 2^63).
-            let s = s.clamp(2 * i32::MIN as i64, 2 * i32::MAX as i64);
-            // s·dt/2 exactly: (s >> 1)·dt + (s & 1)·dt/2; Rate Q25 × Q32 = Q57 rad of
-            // ω̄·dt, which is δ = ω̄·dt/2 in Q58.
-            let odd = if s & 1 != 0 { (dt >> 1) as i64 } else { 0 };
-            mul_i32_u32((s >> 1) as i32, dt) + odd
+    /// δ = ((a + b)/2 + c) · dt / 2 with 28 extra fraction bits (Q58), exact: `a` and `b`
+    /// are ω_{k−1} − b̂_{k−1} and ω_k − b̂_k, `c` the correction, all in Rate raw units.
+    fn half_angle_q58(a: [i32; 3], b: [i32; 3], c: [i64; 3], dt: u32) -> [i64; 3] {
+        core::array::from_fn(|i| {
+            // (a + b)/2 = ⌊(a + b)/2⌋ + odd/2 without overflow: (a & b) + ((a ^ b) >> 1)
+            // is the floor, (a ^ b) & 1 the dropped bit. The midpoint plus the correction,
+            // saturated to i32, is a Rate raw value h; then δ = h·dt/2 + odd·dt/4, that
+            // is h·dt + odd·dt/2 in Q58 (Rate Q25 × Q32 s = Q57 of ω̄·dt, δ's Q58): one
+            // 32 × 32-bit product (|·| < 2^63).
+            let (x, y) = (a[i], b[i]);
+            let h = sat32(((x & y) + ((x ^ y) >> 1)) as i64 + c[i]);
+            let odd = if (x ^ y) & 1 != 0 {
+                (dt >> 1) as i64
+            } else {
+                0
+            };
+            mul_i32_u32(h, dt) + odd
         })
     }
 }
@@ -216,20 +230,29 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
             return Err(FusionError::NonIncreasingTime);
         }
         let dt = s.t - last_t;
-        let dt_q = match dt.to_secs_q62() {
-            Some(d) if dt <= self.max_dt => {
-                // dt < 1 s: d < 2^62, plus a remainder < 2^30 — no overflow, and the
-                // quotient fits u32 (it is below 2^32).
-                let total = d + self.dt_residual;
-                let q = (total >> 30).min(u32::MAX as u64);
-                self.dt_residual = total - (q << 30);
-                q as u32
-            }
-            _ => {
-                self.restart(s);
-                return Ok(Update::Gap);
+        // The interval in Q62 s: converted (and checked against max_dt) when it differs
+        // from the last one, a steady sample rate converts it once.
+        let d = if dt.nanos() == self.dt_nanos {
+            self.dt_q62
+        } else {
+            match dt.to_secs_q62() {
+                Some(d) if dt <= self.max_dt => {
+                    self.dt_nanos = dt.nanos();
+                    self.dt_q62 = d;
+                    d
+                }
+                _ => {
+                    self.restart(s);
+                    return Ok(Update::Gap);
+                }
             }
         };
+        // dt < 1 s: d < 2^62, plus a remainder < 2^30 — no overflow, and the quotient
+        // fits u32 (it is below 2^32).
+        let total = d + self.dt_residual;
+        let dt_q = (total >> 30).min(u32::MAX as u64);
+        self.dt_residual = total - (dt_q << 30);
+        let dt_q = dt_q as u32;
         let bias = match self.rest.as_mut() {
             Some(r) => r.update(s, dt),
             None => Vec3::<Rate>::ZERO,
@@ -241,8 +264,7 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
             GyroSample::Instant => self.last_rate.to_bits(),
             GyroSample::IntervalMean => b,
         };
-        let sum: [i64; 3] = core::array::from_fn(|i| a[i] as i64 + b[i] as i64 + 2 * c[i]);
-        let delta = Self::half_angle_q58(sum, dt_q);
+        let delta = Self::half_angle_q58(a, b, c, dt_q);
         let q_pred = self.integrate(delta);
         self.q = self.correction.post_step(self.q, q_pred, s, dt_q);
         self.last_t = Some(s.t);

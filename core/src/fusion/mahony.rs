@@ -88,7 +88,7 @@ impl Correction for MahonyCorrection {
             // No direction to correct toward: the integral term still applies.
             return self.integral.map(|v| round_shift(v, GUARD));
         };
-        let e = a.cross(q.up_in_body()).to_bits();
+        let e = a.cross_unit(q.up_in_body()).to_bits();
         let kp = self.p.kp.to_bits();
         let lim = (self.p.integral_limit.to_bits().max(0) as i64) << GUARD;
         // k_i·dt once per sample: Q16 × Q32 = Q48 (|·| < 2^63). When it fits 31 bits

@@ -75,6 +75,8 @@ pub struct RestBias {
     w_lp: [i64; 3],
     a_lp: Option<[i64; 3]>,
     bias: [i64; 3],
+    /// b̂ rounded to Rate (what [`RestBias::bias`] returns), updated with `bias`.
+    bias_rate: Vec3<Rate>,
     t_rest: Duration,
     started: bool,
 }
@@ -97,6 +99,7 @@ impl RestBias {
             w_lp: [0; 3],
             a_lp: None,
             bias: [0; 3],
+            bias_rate: Vec3::<Rate>::ZERO,
             t_rest: Duration::ZERO,
             started: false,
         }
@@ -118,8 +121,7 @@ impl RestBias {
 
     /// The bias estimate b̂ rounded to [`Rate`].
     pub fn bias(&self) -> Vec3<Rate> {
-        // |b̂| < 2^51 (see `low_pass`): the rounded value fits i32, sat32 only documents it.
-        Vec3::<Rate>::from_bits(self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)))
+        self.bias_rate
     }
 
     /// Takes sample k (interval `dt`); returns b̂_k.
@@ -159,8 +161,13 @@ impl RestBias {
         };
         if self.learning() {
             low_pass(&mut self.bias, w, self.k_b);
+            // |b̂| < 2^51 (see `low_pass`): the rounded value fits i32, sat32 only
+            // documents it.
+            self.bias_rate = Vec3::<Rate>::from_bits(
+                self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)),
+            );
         }
-        self.bias()
+        self.bias_rate
     }
 }
 

@@ -214,12 +214,15 @@ impl Quat {
     /// row of R(q) — what an accelerometer at rest measures, normalised.
     pub fn up_in_body(self) -> Vec3<Q30> {
         let [w, x, y, z] = self.to_bits();
-        // Sums of two products of near-unit components (< 2^62): plain adds.
-        let r = |p: i64| (p + (1 << 28)) >> 29;
+        // Sums of two products of near-unit components (< 2^62): plain adds. No clamp:
+        // |xz − wy|, |yz + wx| ≤ |q|²/2 and x² + y² ≤ |q|², and |q|² ≤ 1 + 2⁻¹⁶ (every
+        // operation keeps it within a few units of 2⁻³⁰ of 1), so each entry is within
+        // [−1 − 2⁻¹⁵, 1 + 2⁻¹⁶] (Q30): it fits i32.
+        let r = |p: i64| ((p + (1 << 28)) >> 29) as i32;
         Vec3::from_bits([
-            sat32(r(mul_i32(x, z) - mul_i32(w, y))),
-            sat32(r(mul_i32(y, z) + mul_i32(w, x))),
-            sat32(ONE_Q30 - r(mul_i32(x, x) + mul_i32(y, y))),
+            r(mul_i32(x, z) - mul_i32(w, y)),
+            r(mul_i32(y, z) + mul_i32(w, x)),
+            (1 << 30) - r(mul_i32(x, x) + mul_i32(y, y)),
         ])
     }
 

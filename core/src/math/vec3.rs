@@ -163,6 +163,20 @@ impl Vec3<Q30> {
     }
 }
 
+impl Vec3<Q30> {
+    /// Cross product of two vectors of norm ≤ 1 + 2⁻¹⁶ (unit vectors and the rows of a
+    /// rotation), Q30 result rounded: |a × b| ≤ |a||b| keeps every component within
+    /// the i32 range, so unlike [`Vec3::cross`] it needs no saturation.
+    pub fn cross_unit(self, o: Self) -> Self {
+        let (a, b) = (self.to_bits(), o.to_bits());
+        // Each difference of two products is a component of a × b in Q60: < 2^61.
+        let c = |i: usize, j: usize| {
+            ((mul_i32(a[i], b[j]) - mul_i32(a[j], b[i]) + (1 << 29)) >> 30) as i32
+        };
+        Self::from_bits([c(1, 2), c(2, 0), c(0, 1)])
+    }
+}
+
 /// Normalises a vector of raw i64 components (any common scale) to a Q30 unit vector.
 pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     let m = v[0]
