@@ -122,6 +122,8 @@ pub struct Fusion<C> {
     residual: [i64; 4],
     /// Error-feedback remainder of v below Q36, in Q58 ([0, 2^22); [`Integration::StepQ36`]).
     v_residual: [i32; 3],
+    /// The last step took the general path ([`Integration::StepQ36`] only).
+    general: bool,
     /// Error-feedback remainder of dt, in Q62 s (< 2^30): a constant 1 ms is not a whole
     /// number of 2⁻³² s, and rounding it the same way at every step would bias the
     /// integrated angle by 7·10⁻⁸ relative.
@@ -144,6 +146,7 @@ impl<C: Correction> Fusion<C> {
             last_rate: Vec3::<Rate>::ZERO,
             residual: [0; 4],
             v_residual: [0; 3],
+            general: false,
             dt_residual: 0,
             dt_nanos: 0,
             dt_q62: 0,
@@ -176,20 +179,33 @@ impl<C: Correction> Fusion<C> {
     fn clear_residuals(&mut self) {
         self.residual = [0; 4];
         self.v_residual = [0; 3];
+        self.general = false;
     }
 
     /// q_{k−1} ⊗ exp(δ) for δ in Q58, by the filter's [`Integration`].
     fn integrate(&mut self, delta: [i64; 3]) -> Quat {
         if C::INTEGRATION == Integration::StepQ36 {
-            if let Some(q) = self
-                .q
-                .step_q58(delta, &mut self.v_residual, &mut self.residual)
-            {
-                return q;
+            if !self.general {
+                if let Some(q) = self
+                    .q
+                    .step_q58(delta, &mut self.v_residual, &mut self.residual)
+                {
+                    return q;
+                }
+                // A large step (or a quaternion off the unit sphere): the general path,
+                // which starts its own error feedback afresh.
+                self.clear_residuals();
+                self.general = true;
+            } else {
+                // Back from the general path: the series starts afresh too (its
+                // remainders are tried on copies, the general path keeps its own if the
+                // step is still too large).
+                let (mut v, mut r) = ([0; 3], [0; 4]);
+                if let Some(q) = self.q.step_q58(delta, &mut v, &mut r) {
+                    (self.v_residual, self.residual, self.general) = (v, r, false);
+                    return q;
+                }
             }
-            // A large step (or a quaternion off the unit sphere): the general path, which
-            // starts its own error feedback afresh.
-            self.clear_residuals();
         }
         let [r0, r1, r2, _] = &mut self.residual;
         let mut r = [*r0, *r1, *r2];
@@ -308,8 +324,43 @@ mod tests {
         let err = (0..4).map(|i| (q[i] - want[i]).abs()).fold(0.0, f64::max);
         let err2 = (0..4).map(|i| (q[i] + want[i]).abs()).fold(0.0, f64::max);
         // The rate 1 rad/s is exact in Q25 and 1 ms is exact to 2^-32 s·10^-10; error
-        // feedback keeps the angle exact to ~1e-9 rad after 10 000 steps.
-        assert!(err.min(err2) < 2e-8, "{q:?}");
+        // feedback keeps the angle exact to ~1e-9 rad after 10 000 steps (measured
+        // 1.3·10⁻⁹ with Integration::StepQ36).
+        assert!(err.min(err2) < 4e-9, "{q:?}");
+    }
+
+    #[test]
+    fn steps_beyond_the_series_window_take_the_general_path() {
+        // At 500 Hz: 10 rad/s (θ = 0.01, inside 2^-5) and 40 rad/s (θ = 0.04, outside),
+        // 1 s each; then both interleaved in runs of 7 samples.
+        for (rate, want_half) in [(10.0, 5.0f64), (40.0, 20.0)] {
+            let q = run_constant([0.0, 0.0, rate], 500, 2e-3).to_f64();
+            let want = [want_half.cos(), 0.0, 0.0, want_half.sin()];
+            let err = (0..4).map(|i| (q[i] - want[i]).abs()).fold(0.0, f64::max);
+            let err2 = (0..4).map(|i| (q[i] + want[i]).abs()).fold(0.0, f64::max);
+            // Measured: 2.3·10⁻⁹ (series) and 3.2·10⁻⁹ (general path, its error
+            // feedback kept from step to step).
+            assert!(err.min(err2) < 1e-8, "{rate} rad/s: {q:?}");
+        }
+        let mut f = Fusion::new(
+            FusionParams {
+                rest: None,
+                ..Default::default()
+            },
+            NoCorrection,
+        );
+        for k in 0..=2000 {
+            let w = if (k / 7) % 2 == 0 { 10.0 } else { 40.0 };
+            f.update(&ImuSample::from_f64(
+                k as f64 * 1e-3,
+                [w, 0.0, 0.0],
+                None,
+                None,
+            ))
+            .unwrap();
+        }
+        let n: f64 = f.orientation().to_f64().iter().map(|v| v * v).sum();
+        assert!((n - 1.0).abs() < 1e-8, "|q|² = {n}");
     }
 
     #[test]
@@ -321,7 +372,11 @@ mod tests {
         let w_q25 = Vec3::<Rate>::from_f64([1e-4, 0.0, 0.0]).to_f64()[0];
         let want = w_q25 * (n as f64) * 1e-3 / 2.0; // half angle
         let got = q.to_f64()[1].asin();
-        assert!((got - want).abs() < 2e-9 * 30.0, "{got} vs {want}");
+        // Measured 6·10⁻¹⁰ rad after 100 s (the half angle 5·10⁻³ rad): below one Q30
+        // unit. Without the error feedback of Integration::StepQ36's v (Q36) and q (Q30)
+        // the per-step increment (53.7 Q30 units of half angle) would be rounded alike at
+        // every step, an error of up to 0.5/53.7 of the angle.
+        assert!((got - want).abs() < 4e-9, "{got} vs {want}");
     }
 
     #[test]

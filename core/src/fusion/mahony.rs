@@ -91,25 +91,15 @@ impl Correction for MahonyCorrection {
         let e = a.cross_unit(q.up_in_body()).to_bits();
         let kp = self.p.kp.to_bits();
         let lim = (self.p.integral_limit.to_bits().max(0) as i64) << GUARD;
-        // k_i·dt once per sample: Q16 × Q32 = Q48 (|·| < 2^63). When it fits 31 bits
-        // (k_i·dt < 2^-17, e.g. the default k_i up to dt = 1 ms... 8.2 ms at Q46 below),
-        // each increment k_i·dt·e is one 32 × 32-bit product; otherwise the general
-        // split product per component.
-        let ki_dt = mul_i32_u32(self.p.ki.to_bits(), dt);
-        // Q48 → Q46 (rounded): 2^-46 ≈ 1.4·10⁻¹⁴ s⁻¹ resolution, 2·10⁻⁹ of the default
-        // k_i·dt at 1 kHz.
-        let ki_dt46 = (ki_dt + 2) >> 2;
-        let small = ki_dt46 == ki_dt46 as i32 as i64;
+        // k_i·dt once per sample: Q16 × Q32 = Q48 (|·| < 2^63), rounded to Q46 (2⁻⁴⁶ ≈
+        // 1.4·10⁻¹⁴, 2·10⁻⁹ of the default k_i·dt at 1 kHz). When that fits i32
+        // (k_i·dt < 2⁻¹⁵: the default k_i up to dt = 3.9 ms) each increment k_i·dt·e is
+        // one 32 × 32-bit product; otherwise the split product per component.
+        let ki = self.p.ki.to_bits();
+        let ki_dt46 = ki_dt_q46(ki, dt);
         let mut c = [0i64; 3];
         for i in 0..3 {
-            let inc = if small {
-                // e (Q30) × k_i·dt (Q46) = Q76 → Q45 by >> 31 (|·| < 2^61, rounded).
-                (mul_i32(e[i], ki_dt46 as i32) + (1 << 30)) >> 31
-            } else {
-                // k_i·e: Q16 × Q30 = Q46 → Q45; then × dt (Q32) >> 32.
-                let ki_e = (mul_i32(self.p.ki.to_bits(), e[i]) + 1) >> 1;
-                mul_q32_wide(ki_e, dt)
-            };
+            let inc = integral_increment(ki, e[i], dt, ki_dt46);
             // |b_I| ≤ lim < 2^51 and |inc| < 2^61: the sum cannot wrap before the clamp.
             self.integral[i] = (self.integral[i] + inc).clamp(-lim, lim);
             // k_p·e: Q46 → Rate Q25 by >> 21 (|k_p e| < 2^62: the bias add is safe).
@@ -117,6 +107,23 @@ impl Correction for MahonyCorrection {
                 + ((self.integral[i] + (1 << (GUARD - 1))) >> GUARD);
         }
         c
+    }
+}
+
+/// k_i·dt in Q46 when it fits i32 (Q16 × Q32 = Q48, |·| < 2^63, rounded by two bits
+/// without an add that could wrap).
+fn ki_dt_q46(ki: i32, dt: u32) -> Option<i32> {
+    let v = ((mul_i32_u32(ki, dt) >> 1) + 1) >> 1;
+    (v == v as i32 as i64).then_some(v as i32)
+}
+
+/// k_i·e·dt in the integral's Q45: e (Q30) × k_i·dt (Q46) = Q76 → Q45 by a rounded
+/// >> 31 (|·| < 2^61) when k_i·dt fits; otherwise k_i·e (Q16 × Q30 = Q46 → Q45) × dt
+/// (Q32) >> 32.
+fn integral_increment(ki: i32, e: i32, dt: u32, ki_dt46: Option<i32>) -> i64 {
+    match ki_dt46 {
+        Some(k) => (mul_i32(e, k) + (1 << 30)) >> 31,
+        None => mul_q32_wide((mul_i32(ki, e) + 1) >> 1, dt),
     }
 }
 
@@ -167,6 +174,25 @@ mod tests {
         let up = f.orientation().up_in_body().to_f64();
         let err = up[0].hypot(up[1]).asin().to_degrees();
         assert!(err < 0.01, "tilt error {err}°");
+    }
+
+    #[test]
+    fn both_integral_increments_agree() {
+        // The default k_i at 1 ms (one product) against the split product.
+        let ki = MahonyParams::DEFAULT.ki.to_bits();
+        let dt = crate::time::Duration::from_millis(1).to_secs_q32().unwrap();
+        let k = ki_dt_q46(ki, dt);
+        assert!(k.is_some());
+        for e in [0, 1, -1, 12_345, -987_654, 1 << 29, -(1 << 30), 1 << 30] {
+            let (a, b) = (
+                integral_increment(ki, e, dt, k),
+                integral_increment(ki, e, dt, None),
+            );
+            assert!((a - b).abs() <= 1, "e = {e}: {a} vs {b}");
+        }
+        // 10 ms: k_i·dt no longer fits, the split product is taken.
+        assert_eq!(ki_dt_q46(ki, 42_949_673), None);
+        assert_eq!(ki_dt_q46(i32::MAX, u32::MAX), None);
     }
 
     #[test]
