@@ -8,13 +8,23 @@
 //! q_k  = normalise(q_{k−1} ⊗ exp(δ))         (then the filter's post-step, if any)
 //! ```
 //!
-//! Fixed point: the rates are summed in Rate raw units (Q25) without halving; the product
-//! with dt (Q32 s) is ω̄·dt in Q57, which is δ in Q58. The exponential map forms its
-//! vector part at that precision and carries the bits below Q30 to the next step (error
-//! feedback, as in a sigma-delta modulator, see [`Quat::exp_q58`]); dt itself is carried
-//! the same way. The accumulated angle is so exact to about one Q30 unit however many
-//! steps are taken, even for a constant, noise-free rate whose rounding error would
-//! otherwise add up with the same sign at every step.
+//! Fixed point: the midpoint of the two rates (exact: its floor in i32 plus the dropped
+//! bit) plus the correction, times dt (Q32 s), is ω̄·dt in Q57, which is δ in Q58 — one
+//! 32 × 32-bit product per axis. dt carries its rounding to Q32 to the next step (a
+//! constant 1 ms is not a whole number of 2⁻³² s) and is converted only when the interval
+//! changes. The step q_{k−1} ⊗ exp(δ) is taken by the filter's [`Integration`]:
+//!
+//! - [`Integration::StepQ36`] (gyro, Mahony, Madgwick): [`Quat::step_q58`], the product
+//!   with the series [1 − θ²/2 + θ⁴/24, δ(1 − θ²/6)] and the one-Newton-step
+//!   renormalisation fused into one scalar, error feedback on v (Q36) and on q (Q30);
+//!   steps with θ > 2⁻⁵ rad take the general path below.
+//! - [`Integration::ExpQ58`] (VQF): [`Quat::exp_q58`] (error feedback on its vector part)
+//!   and the renormalised product.
+//!
+//! Either way the accumulated angle is exact to about one Q30 unit however many steps are
+//! taken, even for a constant, noise-free rate whose rounding error would otherwise add up
+//! with the same sign at every step (measured: 1·10⁻⁴ rad/s for 100 s at 1 kHz ends
+//! 6·10⁻¹⁰ rad from the analytic angle, a test).
 
 use crate::imu::ImuSample;
 use crate::math::q::sat32;

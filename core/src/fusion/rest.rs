@@ -12,8 +12,12 @@
 //!
 //! Fixed point: the low-pass states and b̂ carry 20 more fraction bits than the samples
 //! (Rate Q25 → Q45, Accel Q23 → Q43). With k ≈ 10⁻³ an increment k·Δ would otherwise
-//! vanish below one unit and stall the filter; with 20 guard bits it is resolved to
-//! 10⁻¹³ rad/s.
+//! vanish below one unit and stall the filter 1/(2k) units (15 µrad/s) from its input;
+//! with the guard bits each increment is one 32 × 32-bit product of k and Δ rounded to
+//! two sample units, so a state comes to within 2⁻²⁴ rad/s (6·10⁻⁸ rad/s) of a constant
+//! input. The gains are computed once per interval length, b̂ is rounded to Rate only
+//! when it is learned, and the accelerometer's deviation is only tested when the gyro's
+//! says still (its low-pass is stepped either way).
 
 use crate::imu::ImuSample;
 use crate::math::q::sat32;
