@@ -117,9 +117,9 @@ fn ki_dt_q46(ki: i32, dt: u32) -> Option<i32> {
     (v == v as i32 as i64).then_some(v as i32)
 }
 
-/// k_i·e·dt in the integral's Q45: e (Q30) × k_i·dt (Q46) = Q76 → Q45 by a rounded
-/// >> 31 (|·| < 2^61) when k_i·dt fits; otherwise k_i·e (Q16 × Q30 = Q46 → Q45) × dt
-/// (Q32) >> 32.
+/// k_i·e·dt in the integral's Q45: e (Q30) × k_i·dt (Q46) = Q76, shifted right by 31
+/// with rounding (|·| < 2^61) when k_i·dt fits; otherwise k_i·e (Q16 × Q30 = Q46 → Q45)
+/// times dt (Q32), shifted right by 32.
 fn integral_increment(ki: i32, e: i32, dt: u32, ki_dt46: Option<i32>) -> i64 {
     match ki_dt46 {
         Some(k) => (mul_i32(e, k) + (1 << 30)) >> 31,
