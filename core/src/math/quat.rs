@@ -215,14 +215,15 @@ impl Quat {
     pub fn up_in_body(self) -> Vec3<Q30> {
         let [w, x, y, z] = self.to_bits();
         // Sums of two products of near-unit components (< 2^62): plain adds. No clamp:
-        // |xz − wy|, |yz + wx| ≤ |q|²/2 and x² + y² ≤ |q|², and |q|² ≤ 1 + 2⁻¹⁶ (every
-        // operation keeps it within a few units of 2⁻³⁰ of 1), so each entry is within
-        // [−1 − 2⁻¹⁵, 1 + 2⁻¹⁶] (Q30): it fits i32.
-        let r = |p: i64| ((p + (1 << 28)) >> 29) as i32;
+        // 2|xz − wy|, 2|yz + wx| ≤ |q|² and 2(x² + y²) ≤ 2|q|², with |q|² ≤ 1 + 2⁻¹⁶
+        // (every operation keeps it within a few units of 2⁻³⁰ of 1), so each entry is
+        // within [−1 − 2⁻¹⁵, 1 + 2⁻¹⁶] (Q30) and fits i32; 2(x² + y²) itself may reach
+        // 2 and is subtracted in i64.
+        let r = |p: i64| (p + (1 << 28)) >> 29;
         Vec3::from_bits([
-            r(mul_i32(x, z) - mul_i32(w, y)),
-            r(mul_i32(y, z) + mul_i32(w, x)),
-            (1 << 30) - r(mul_i32(x, x) + mul_i32(y, y)),
+            r(mul_i32(x, z) - mul_i32(w, y)) as i32,
+            r(mul_i32(y, z) + mul_i32(w, x)) as i32,
+            (ONE_Q30 - r(mul_i32(x, x) + mul_i32(y, y))) as i32,
         ])
     }
 
@@ -632,6 +633,20 @@ mod tests {
         );
         let n = a.nlerp(b, Q30::from_num(0.5)).to_f64();
         assert!(close(n, h, 4e-9));
+    }
+
+    #[test]
+    fn up_in_body_at_the_extremes() {
+        // Upside down (2(x² + y²) = 2) and on its side.
+        let q = Quat::from_f64([0.0, 1.0, 0.0, 0.0]).unwrap();
+        assert_eq!(q.up_in_body().to_bits(), [0, 0, -(1 << 30)]);
+        let q = Quat::from_f64([0.0, 0.6, 0.8, 0.0]).unwrap();
+        let u = q.up_in_body().to_f64();
+        assert!((u[2] + 1.0).abs() < 4e-9 && u[0].abs() < 4e-9 && u[1].abs() < 4e-9);
+        let h = core::f64::consts::FRAC_1_SQRT_2;
+        let q = Quat::from_f64([h, 0.0, h, 0.0]).unwrap();
+        let u = q.up_in_body().to_f64();
+        assert!((u[0] + 1.0).abs() < 4e-9 && u[2].abs() < 4e-9, "{u:?}");
     }
 
     #[test]
