@@ -45,9 +45,10 @@ pub enum Integration {
     /// error feedback on its vector part), then the renormalised Hamilton product: about
     /// 60 products of two i32.
     ExpQ58,
-    /// [`Quat::step_q58`]: v = δ(1 − θ²/6) cut to Q36 with error feedback, one fused product and
-    /// renormalisation with error feedback on the quaternion (about 30 products); steps
-    /// with θ = |δ| > 2⁻⁵ rad (62 rad/s at 1 kHz) take [`Integration::ExpQ58`]'s path.
+    /// [`Quat::step_q58`]: v = δ(1 − θ²/6) cut to Q36 with error feedback, one fused
+    /// product and renormalisation with error feedback on the quaternion (about 30
+    /// products); steps with θ = |δ| > 2⁻⁵ rad (62 rad/s at 1 kHz) take
+    /// [`Integration::ExpQ58`]'s path.
     StepQ36,
 }
 

@@ -343,8 +343,9 @@ impl Quat {
         if acc.iter().any(|&a| (a >> 22) != (a >> 22) as i32 as i64) {
             return None; // a component ≥ 2^-5 rad
         }
-        let d = acc.map(|a| (a >> 22) as i32); // δ in Q36
-                                               // θ² in Q72: three squares ≤ 2^62 each, summed in u64 (< 2^64).
+        // δ in Q36.
+        let d = acc.map(|a| (a >> 22) as i32);
+        // θ² in Q72: three squares ≤ 2^62 each, summed in u64 (< 2^64).
         let sq = |c: i32| mul_u32(c.unsigned_abs(), c.unsigned_abs());
         let t72 = sq(d[0]) + sq(d[1]) + sq(d[2]);
         if t72 > 1 << 62 {
@@ -359,8 +360,9 @@ impl Quat {
         if n.unsigned_abs() >= 1 << 44 {
             return None;
         }
-        let t6 = (mul_i32(t, INV6_Q32) >> 32) as i32; // θ²/6, Q36 (< 2^24)
-                                                      // v = δ − δ·θ²/6 in Q58: d·t6 is Q72 (< 2^55), >> 14 to Q58; |v58| < 2^53.
+        // θ²/6, Q36 (< 2^24).
+        let t6 = (mul_i32(t, INV6_Q32) >> 32) as i32;
+        // v = δ − δ·θ²/6 in Q58: d·t6 is Q72 (< 2^55), >> 14 to Q58; |v58| < 2^53.
         let mut v = [0i32; 3];
         for i in 0..3 {
             let v58 = acc[i] - (mul_i32(d[i], t6) >> 14);
