@@ -913,14 +913,16 @@ mod tests {
         // The filter did correct: its attitude turned toward the tilt.
         let turned = angle(before, s.orientation()).to_degrees();
         assert!(turned > 0.5 && turned < 2.1, "attitude turned {turned}°");
-        assert_eq!(s.motion(), {
+        let start = {
             let mut c = stabilizer();
             c.push_imu(ImuInput::Sample(RawReading {
                 timer_us: 1_000_000,
                 ..level
             }));
             c.motion()
-        });
+        };
+        // The motion did not turn (to the renormalisation's unit of the last bit).
+        assert!(angle(start, s.motion()) < 1e-8, "the motion turned");
         // … and told the timeline where up is now.
         let up = s.timeline().up().to_f64();
         assert!((up[2].acos().to_degrees() - turned).abs() < 0.05, "{up:?}");
