@@ -27,7 +27,7 @@ use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
 use gyrowarp_core::time::{Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use gyrowarp_core::warp::{
-    fast, mesh, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
+    fast, mesh, sparse, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
 };
 
 use crate::synthetic::{ConingParams, ConingStream};
@@ -89,9 +89,11 @@ pub const KNOTS: Region = region(22, "knots", "frame");
 pub const STRIPS: Region = region(17, "strips_32", "frame");
 /// 32 strip homographies, row times by the exact iteration ([`StripTable::build`]).
 pub const STRIPS_EXACT: Region = region(24, "strips_32_exact", "frame");
-/// The 16-px mesh on the knots ([`fast::build_on_knots`], `MeshFit::Fast`): the
-/// on-target default.
+/// The 16-px mesh on the knots ([`fast::build_on_knots`], `MeshFit::Fast`).
 pub const MESH_FAST: Region = region(23, "mesh_16px_fast", "frame");
+/// The 16-px mesh on the knots, every 4th point of a row solved and cubics between
+/// ([`sparse::build_on_knots`], `MeshFit::Sparse`): the on-target default.
+pub const MESH_SPARSE: Region = region(25, "mesh_16px_sparse", "frame");
 /// The 16-px mesh, exact vertices balanced by a solve per cell (`MeshFit::Balanced`).
 pub const MESH_BALANCED: Region = region(18, "mesh_16px_balanced", "frame");
 /// The 16-px mesh, exact fit.
@@ -99,11 +101,11 @@ pub const MESH_EXACT: Region = region(19, "mesh_16px_exact", "frame");
 /// The smoother's per-frame step: the core's Bell et al. filter ([`Bell::update`], zero
 /// lookahead, 10 % crop per side), as `gyrowarp warp --smoother bell` runs it.
 pub const SMOOTHER: Region = region(20, "smoother", "frame");
-/// A whole frame: smoother + knots + 32 strips + fast 16-px mesh.
+/// A whole frame: smoother + knots + 32 strips + sparse 16-px mesh.
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 20] = [
+pub const REGIONS: [Region; 21] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -121,6 +123,7 @@ pub const REGIONS: [Region; 20] = [
     STRIPS,
     STRIPS_EXACT,
     MESH_FAST,
+    MESH_SPARSE,
     MESH_BALANCED,
     MESH_EXACT,
     FRAME,
@@ -308,6 +311,8 @@ pub struct FrameOutcome {
     pub strips_sum: i64,
     /// Sum of the fast mesh's raw coordinates.
     pub fast_sum: i64,
+    /// Sum of the sparse mesh's raw coordinates.
+    pub sparse_sum: i64,
     /// Sum of the exact balanced mesh's raw coordinates.
     pub mesh_sum: i64,
     /// Sum of the virtual orientations' raw components.
@@ -322,9 +327,9 @@ pub fn bench_smoother_params() -> BellParams {
 }
 
 /// Runs the frames: per frame the smoother, the knots, 32 strips on the knots, the
-/// fast 16-px mesh, and (for comparison) the exact strips and the exact and balanced
-/// meshes, each in its region; and the whole frame (smoother + knots + strips + fast
-/// mesh) in [`FRAME`], with a smoother of its own that sees the same frames.
+/// sparse 16-px mesh, and (for comparison) the exact strips, the fast mesh and the exact
+/// and balanced meshes, each in its region; and the whole frame (smoother + knots +
+/// strips + sparse mesh) in [`FRAME`], with a smoother of its own that sees the same frames.
 /// `vertices` needs [`MESH_COLS`]·[`MESH_ROWS`] entries and `scratch` 2·[`MESH_COLS`].
 pub fn run_frames<const N: usize>(
     cfg: FrameBench,
@@ -405,7 +410,7 @@ pub fn run_frames<const N: usize>(
                 return (false, false);
             };
             let strips = StripTable::<32>::build_on_knots(&warp, &knots);
-            let m = fast::build_on_knots(&knots, grid, vertices, stride, scratch);
+            let m = sparse::build_on_knots(&knots, grid, vertices, stride, scratch);
             (strips.is_ok(), m.is_ok())
         });
         out.errors += u32::from(!whole.0) + u32::from(!whole.1);
@@ -414,6 +419,11 @@ pub fn run_frames<const N: usize>(
         });
         out.errors += u32::from(fast.is_err());
         out.fast_sum += sum(vertices);
+        let sparse = measure(MESH_SPARSE, || {
+            sparse::build_on_knots(black_box(&knots), grid, vertices, stride, scratch)
+        });
+        out.errors += u32::from(sparse.is_err());
+        out.sparse_sum += sum(vertices);
     }
     out
 }
@@ -485,5 +495,6 @@ mod tests {
         assert_eq!(out.errors, 0);
         assert_ne!(out.mesh_sum, 0);
         assert_ne!(out.fast_sum, 0);
+        assert_ne!(out.sparse_sum, 0);
     }
 }

@@ -239,7 +239,7 @@ fn mesh_error(
     let ex_mesh = analysis::exact_mesh(&exact, &g).unwrap();
     let ex_vals: Vec<[f64; 2]> = match fit {
         MeshFit::Exact => ex_mesh.iter().map(|p| p.src).collect(),
-        MeshFit::Balanced | MeshFit::Fast => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
+        MeshFit::Balanced | MeshFit::Fast | MeshFit::Sparse => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
     };
     let mut quant = ErrorStats::default();
     for (k, (c, e)) in core_vals.iter().zip(&ex_vals).enumerate() {
@@ -331,6 +331,49 @@ fn fast_mesh_against_the_exact_mapping() {
         }
     }
     println!("fast mesh worst: {worst:.5} px");
+    assert!(worst < 1.0 / 16.0, "{worst}");
+}
+
+/// The sparse path (`MeshFit::Sparse`: every 4th point of a row solved on the knots, or
+/// exactly with a lens, cubics between, balanced) against the same exact mapping and
+/// pixels, every case including the lens; "vertex" is against the reference's balanced
+/// vertices.
+#[test]
+fn sparse_mesh_against_the_exact_mapping() {
+    let pixels = mesh_test_pixels();
+    let mut worst = 0.0f64;
+    for case in cases() {
+        for t0 in [0.1, 0.2337] {
+            let f = frame(&case, t0);
+            let (total, _, vertex) = mesh_error(&f, 16, MeshFit::Sparse, &pixels);
+            let (_, grid_v) = f.core_mesh(16, MeshFit::Sparse);
+            let solved = {
+                let warp = FrameWarp::new(
+                    &f.cam,
+                    Instant::from_secs_f64(f.t0),
+                    core_quat(&f.qv),
+                    &f.core_tl,
+                );
+                let grid = MeshGrid::covering(&f.cam, 16).unwrap();
+                let mut v = vec![Vertex::default(); grid.len()];
+                let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
+                let st = mesh::build_mesh_fit(&warp, grid, MeshFit::Sparse, &mut v, &mut s).unwrap();
+                let _ = grid_v;
+                st.iterations
+            };
+            println!(
+                "sparse {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}, effort {solved}",
+                case.name,
+                total.max,
+                total.rms(),
+                vertex.max,
+                total.n
+            );
+            assert!(total.n > 100_000, "{}: {}", case.name, total.n);
+            worst = worst.max(total.max);
+        }
+    }
+    println!("sparse mesh worst: {worst:.5} px");
     assert!(worst < 1.0 / 16.0, "{worst}");
 }
 
@@ -488,3 +531,4 @@ fn bottom_to_top_readout_mirrors_the_row_times() {
     let b = f.exact().source(960.0, 100.0).unwrap();
     assert!((a.src[1] - b.src[1]).abs() > 10.0, "{a:?} {b:?}");
 }
+

@@ -27,7 +27,7 @@ use super::mesh::{balance, check_capacity, MeshGrid, MeshStats, Vertex, VertexSt
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// Walks the points (x₀ + i·cell, y) of one grid row after another on the knots.
-struct RowWalker<'k, 'a, const K: usize> {
+pub(crate) struct RowWalker<'k, 'a, const K: usize> {
     knots: &'k Knots<'a, K>,
     camera: Camera,
     /// Output x of point 0 and the pitch, [`Px`](crate::camera::Px) raw.
@@ -49,17 +49,31 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     /// raw). [`WarpError::BadGrid`] when a point's normalised ray could leave the forms'
     /// range (|n| ≥ 8) or a cell is 2 f_x or wider.
     fn new(knots: &'k Knots<'a, K>, grid: MeshGrid, x0: i32, y0: i32) -> Result<Self, WarpError> {
-        let camera = *knots.camera();
         let cell = (grid.cell as i32) << PX_FRAC;
         let (x_last, y_last) = grid.position(grid.cols - 1, grid.rows - 1);
-        // The grid's corners bound every point's ray (the grid is ≤ 16384 px, so the
-        // positions fit i32 in Px).
-        let a = camera.ray(x0, y0);
-        let b = camera.ray(
+        // The grid is ≤ 16384 px, so the positions fit i32 in Px.
+        let end = [
             x0 + ((x_last as i32) << PX_FRAC),
             y0 + ((y_last as i32) << PX_FRAC),
-        );
-        let step = camera.ray(x0 + cell, 0)[0] - camera.ray(x0, 0)[0];
+        ];
+        Self::spanning(knots, [x0, y0], cell, end)
+    }
+
+    /// A walker over the points `start` + (i·`pitch`, y) ([`Px`](crate::camera::Px) raw)
+    /// whose rows and columns lie between `start` and `end` (the corners bound every
+    /// point's ray). [`WarpError::BadGrid`] when a ray could leave the forms' range
+    /// (|n| ≥ 8) or the pitch is not in (0, 2 f_x).
+    pub(crate) fn spanning(
+        knots: &'k Knots<'a, K>,
+        start: [i32; 2],
+        pitch: i32,
+        end: [i32; 2],
+    ) -> Result<Self, WarpError> {
+        let camera = *knots.camera();
+        let [x0, y0] = start;
+        let a = camera.ray(x0, y0);
+        let b = camera.ray(end[0], end[1]);
+        let step = camera.ray(x0.saturating_add(pitch), 0)[0] - camera.ray(x0, 0)[0];
         if [a[0], a[1], b[0], b[1]]
             .iter()
             .any(|n| narrow_ray(*n).is_none())
@@ -73,7 +87,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             knots,
             camera,
             x0,
-            cell,
+            cell: pitch,
             // Q28 → Q30: below 2^31.
             step: (step << 2) as i32,
             row_band: band,
@@ -95,7 +109,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
 
     /// Point i of row y (Px raw). Consecutive calls along a row (i = 0, 1, …) advance
     /// the forms by one add each; any other call starts the forms afresh.
-    fn point(&mut self, i: u16, y: i32) -> (KnotPoint, u32) {
+    pub(crate) fn point(&mut self, i: u16, y: i32) -> (KnotPoint, u32) {
         if i == 0 || i != self.next {
             if i == 0 {
                 self.ny = sat32(self.camera.ray(0, y)[1]);
@@ -105,6 +119,27 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
         } else {
             self.forms.advance();
         }
+        let found = self.search(i);
+        if i == 0 {
+            self.row_band = self.band;
+        }
+        found
+    }
+
+    /// Point i of row y (Px raw) on its own, its band search starting at `band`: fresh
+    /// forms (a point between two solved ones, whose band is the left one's). The next
+    /// [`Self::point`] call starts afresh too.
+    pub(crate) fn solve_at(&mut self, i: u16, y: i32, band: usize) -> (KnotPoint, u32) {
+        self.ny = sat32(self.camera.ray(0, y)[1]);
+        self.band = band;
+        self.forms = self.forms_at(band, i);
+        let found = self.search(i);
+        self.next = u16::MAX;
+        found
+    }
+
+    /// The band search from the current band and forms at point i.
+    fn search(&mut self, i: u16) -> (KnotPoint, u32) {
         let mut search = BandSearch::default();
         let p = loop {
             match self
@@ -117,9 +152,6 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             }
             self.forms = self.forms_at(self.band, i);
         };
-        if i == 0 {
-            self.row_band = self.band;
-        }
         self.next = i.wrapping_add(1);
         (p, search.moves)
     }

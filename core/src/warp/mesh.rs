@@ -190,6 +190,13 @@ pub enum MeshFit {
     /// builds [`Self::Balanced`]); its error against the exact mapping is in
     /// docs/warp-accuracy.md.
     Fast,
+    /// The sparse path ([`super::sparse`]): every 4th point of each grid row (vertices
+    /// and cell centres) solved as [`Self::Fast`] solves it, the three between them
+    /// interpolated by cubics where the nodes' fourth difference says the cubic is
+    /// within 2⁻¹² px (else solved too), then balanced as [`Self::Balanced`]. With a lens
+    /// the nodes are solved by the exact iteration. Its error against the exact mapping
+    /// is in docs/warp-accuracy.md.
+    Sparse,
 }
 
 /// Builds the mesh of one frame into `out` (row-major, `grid.cols` per row).
@@ -231,6 +238,9 @@ fn build_fit_strided<O: OrientationSource + ?Sized>(
         MeshFit::Balanced => build_exact_balanced(warp, grid, out, stride, scratch),
         MeshFit::Fast => {
             super::fast::build_fast::<O, DEFAULT_KNOTS>(warp, grid, out, stride, scratch)
+        }
+        MeshFit::Sparse => {
+            super::sparse::build_sparse::<O, DEFAULT_KNOTS>(warp, grid, out, stride, scratch)
         }
     }
 }

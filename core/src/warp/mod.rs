@@ -22,7 +22,10 @@
 //!   time and the lens distortion; the hardware interpolates bilinearly inside a cell.
 //! - [`fast`] on [`knots`]: the same balanced mesh from orientation knots in source time
 //!   (one lookup per timeline entry of the readout), forward-differenced along the rows
-//!   (pinhole cameras): the on-target path.
+//!   (pinhole cameras).
+//! - [`sparse`]: the same balanced mesh with every 4th point of each row solved (on the
+//!   knots, or exactly with a lens) and cubics between, checked per segment: the
+//!   on-target path.
 //! - [`strips`]: S homographies H_s = K R_wc(t_s)ᵀ R_v K⁻¹, one per band of output rows
 //!   (Karpenko et al.'s mesh rows, AMD's warp descriptors). They hold no lens model.
 //! - [`wire`]: gyrowarp's own binary container for a mesh table (header, Q format,
@@ -41,6 +44,7 @@ pub mod knots;
 pub mod ldc;
 pub mod mesh;
 pub mod solve;
+pub mod sparse;
 pub mod strips;
 #[cfg(test)]
 mod test_support;

@@ -40,6 +40,10 @@ pub enum FitArg {
     /// forward-differenced (pinhole cameras; with a lens it builds `balanced`). The same
     /// core code as the firmware, so the tables are bit-identical to the target's.
     Fast,
+    /// The on-target sparse path: every 4th vertex and cell centre of a row solved as
+    /// `fast` does (exactly with a lens), cubics between where they are checked to be
+    /// within 2^-12 px, balanced. The firmware frame's default.
+    Sparse,
 }
 
 /// The readout direction.
@@ -147,6 +151,7 @@ pub fn run(a: &WarpArgs) -> anyhow::Result<()> {
             FitArg::Exact => MeshFit::Exact,
             FitArg::Balanced => MeshFit::Balanced,
             FitArg::Fast => MeshFit::Fast,
+            FitArg::Sparse => MeshFit::Sparse,
         },
         direction,
     };
