@@ -101,10 +101,11 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     /// The forms of band k at point i of the current row. Not inlined: it runs at a row's
     /// start and on a band move only, and inlined its ray (loop-invariant in
     /// [`Self::point`]'s band search) was hoisted into every point.
+    /// Written in place (a returned `Forms` is copied twice, 96 bytes each).
     #[inline(never)]
-    fn forms_at(&self, k: usize, i: u16) -> Forms {
+    fn forms_at(&mut self, k: usize, i: u16) {
         let nx = sat32(self.camera.ray(self.x0 + i as i32 * self.cell, 0)[0]);
-        self.knots.forms(k, nx, self.ny, self.step)
+        self.knots.forms_into(&mut self.forms, k, nx, self.ny, self.step);
     }
 
     /// Point i of row y (Px raw). Consecutive calls along a row (i = 0, 1, …) advance
@@ -115,7 +116,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
                 self.ny = sat32(self.camera.ray(0, y)[1]);
                 self.band = self.row_band;
             }
-            self.forms = self.forms_at(self.band, i);
+            self.forms_at(self.band, i);
         } else {
             self.forms.advance();
         }
@@ -132,7 +133,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     pub(crate) fn solve_at(&mut self, i: u16, y: i32, band: usize) -> (KnotPoint, u32) {
         self.ny = sat32(self.camera.ray(0, y)[1]);
         self.band = band;
-        self.forms = self.forms_at(band, i);
+        self.forms_at(band, i);
         let found = self.search(i);
         self.next = u16::MAX;
         found
@@ -150,7 +151,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
                 Resolve::Down => self.band = search.step(self.band, -1),
                 Resolve::Up => self.band = search.step(self.band, 1),
             }
-            self.forms = self.forms_at(self.band, i);
+            self.forms_at(self.band, i);
         };
         self.next = i.wrapping_add(1);
         (p, search.moves)

@@ -139,6 +139,9 @@ pub struct Knots<'a, const K: usize> {
     knots: [Knot; K],
     /// Knots in use (2 ≤ len ≤ K).
     len: usize,
+    /// Each band's form coefficients ([`Self::coefficients`], Q29), computed once per
+    /// frame: a grid row's start and every band move of a point's search take them.
+    coef: [[[i32; 3]; 6]; K],
 }
 
 impl<'a, const K: usize> Knots<'a, K> {
@@ -177,11 +180,19 @@ impl<'a, const K: usize> Knots<'a, K> {
             let eta = sat32(cam.ray(0, row)[1]);
             *knot = Knot { row, time, r, eta };
         }
-        Ok(Self {
+        let mut out = Self {
             camera: cam,
             knots,
             len,
-        })
+            coef: [[[0; 3]; 6]; K],
+        };
+        for k in 0..len.saturating_sub(1) {
+            let c = out.coefficients(k);
+            if let Some(slot) = out.coef.get_mut(k) {
+                *slot = c;
+            }
+        }
+        Ok(out)
     }
 
     /// The camera.
@@ -237,7 +248,26 @@ impl<'a, const K: usize> Knots<'a, K> {
     /// The band's forms at normalised ray (n_x, n_y) (Q28), with increments for a step of
     /// n_x by `step` (Q30).
     pub(crate) fn forms(&self, k: usize, nx: i32, ny: i32, step: i32) -> Forms {
-        let c = self.coefficients(k);
+        let mut f = Forms::default();
+        self.forms_into(&mut f, k, nx, ny, step);
+        f
+    }
+
+    /// [`Self::forms`] written into `out`.
+    pub(crate) fn forms_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32, step: i32) {
+        let c = match self.coef.get(k) {
+            Some(c) if k + 1 < self.len => c,
+            _ => {
+                *out = self.forms_of(&self.coefficients(k), nx, ny, step);
+                return;
+            }
+        };
+        *out = self.forms_of(c, nx, ny, step);
+    }
+
+    /// The forms of coefficients `c`.
+    #[inline(always)]
+    fn forms_of(&self, c: &[[i32; 3]; 6], nx: i32, ny: i32, step: i32) -> Forms {
         let one = 1i64 << 28;
         Forms {
             // Q29 · Q28 = Q57; each product < 2^62, and the sum is a·n ≤ |a||n| < 2^62.

@@ -42,7 +42,6 @@
 //! | centre errors | Px raw in i32, clamped to ±2²⁸ (±4096 px) | | 2⁻¹⁶ px |
 
 use crate::camera::{Camera, PX_FRAC};
-use crate::math::q::sat32;
 
 use super::fast::RowWalker;
 use super::knots::{KnotPoint, Knots};
@@ -54,15 +53,15 @@ pub const STEP: usize = 4;
 
 /// The largest estimated interpolation error of a segment that is kept (2⁻¹² px, Px raw);
 /// beyond it the segment's points are solved.
-pub const TOLERANCE: i64 = 1 << (PX_FRAC - 12);
+pub const TOLERANCE: i32 = 1 << (PX_FRAC - 12);
 
 /// Cubic weights ×128 at m/4 (m = 1, 2, 3) of an interior segment [c, c + 1], nodes
 /// c − 1 … c + 2: Lagrange on (−1, 0, 1, 2) at t = m/4.
-pub const W_MID: [[i64; 4]; 3] = [[-7, 105, 35, -5], [-8, 72, 72, -8], [-5, 35, 105, -7]];
+pub const W_MID: [[i32; 4]; 3] = [[-7, 105, 35, -5], [-8, 72, 72, -8], [-5, 35, 105, -7]];
 /// The first segment [0, 1] of a row, nodes 0 … 3 (Lagrange on (0, 1, 2, 3) at t = m/4).
-pub const W_FIRST: [[i64; 4]; 3] = [[77, 77, -33, 7], [40, 120, -40, 8], [15, 135, -27, 5]];
+pub const W_FIRST: [[i32; 4]; 3] = [[77, 77, -33, 7], [40, 120, -40, 8], [15, 135, -27, 5]];
 /// The last segment [n − 1, n], nodes n − 3 … n (W_FIRST mirrored).
-pub const W_LAST: [[i64; 4]; 3] = [[5, -27, 135, 15], [8, -40, 120, 40], [7, -33, 77, 77]];
+pub const W_LAST: [[i32; 4]; 3] = [[5, -27, 135, 15], [8, -40, 120, 40], [7, -33, 77, 77]];
 
 /// One solved point: its source and whether it may serve as a node of a cubic, with its
 /// solve's effort (band evaluations or lookups).
@@ -104,6 +103,18 @@ struct VertexRow<'r> {
     row: &'r mut [Vertex],
     camera: &'r Camera,
     stats: &'r mut MeshStats,
+    /// The sensor's pixel edges in Px raw, [x_max, y_max] (−0.5 px is the minimum):
+    /// [`Camera::contains`] in i32 (a dimension ≤ 8192 px is below 2¹⁶ px).
+    edge: [i32; 2],
+}
+
+/// The upper pixel edges of the sensor, W − 0.5 and H − 0.5, in Px raw.
+fn edges(camera: &Camera) -> [i32; 2] {
+    let half = 1i32 << (PX_FRAC - 1);
+    [
+        ((camera.width() as i32) << PX_FRAC) - half,
+        ((camera.height() as i32) << PX_FRAC) - half,
+    ]
 }
 
 impl RowOut for VertexRow<'_> {
@@ -120,9 +131,17 @@ impl RowOut for VertexRow<'_> {
     }
 
     fn interpolated(&mut self, i: usize, src: [i32; 2]) {
-        // Between usable nodes: converged and in range; only the frame is looked at.
-        let status = VertexStatus::classify(self.camera, src, true, true);
-        self.stats.record(status, 0);
+        // Between usable nodes: converged and in range; only the frame is looked at
+        // (as `Camera::contains`, in i32).
+        let half = 1i32 << (PX_FRAC - 1);
+        let on = |v: i32, max: i32| v >= -half && v <= max;
+        let status = if on(src[0], self.edge[0]) && on(src[1], self.edge[1]) {
+            self.stats.valid += 1;
+            VertexStatus::Valid
+        } else {
+            self.stats.invalid += 1;
+            VertexStatus::OutsideFrame
+        };
         if let Some(v) = self.row.get_mut(i) {
             *v = Vertex {
                 x: src[0],
@@ -143,35 +162,6 @@ impl RowOut for VertexRow<'_> {
     }
 }
 
-/// A row of cell-centre sources (the balancing's scratch row). Every centre serves as a
-/// node, as every centre enters the balancing whatever its status (the exact and fast
-/// fits do the same); a wild one fails the Δ⁴ check of its segments.
-struct CentreRow<'r> {
-    row: &'r mut [[i32; 2]],
-}
-
-impl RowOut for CentreRow<'_> {
-    fn solved(&mut self, i: usize, p: &Solved) {
-        if let Some(v) = self.row.get_mut(i) {
-            *v = p.src;
-        }
-    }
-
-    fn interpolated(&mut self, i: usize, src: [i32; 2]) {
-        if let Some(v) = self.row.get_mut(i) {
-            *v = src;
-        }
-    }
-
-    fn src(&self, i: usize) -> [i32; 2] {
-        self.row.get(i).copied().unwrap_or_default()
-    }
-
-    fn usable(&self, _i: usize) -> bool {
-        true
-    }
-}
-
 /// The row's node lattice for `n` points: nodes at i₀ + 4c, c = 0 … nc, with
 /// i₀ ∈ (−4, 0] chosen so that the last node is the last point (n − 1). `None` when
 /// fewer than five nodes fit (the row is then solved point by point).
@@ -183,10 +173,27 @@ fn lattice(n: usize) -> Option<(i32, usize)> {
     (nc >= 4).then_some((i0 as i32, nc))
 }
 
+/// Node displacements farther than this from the window's middle node's (Px raw:
+/// 128 px) are not interpolated: the segment is solved. It bounds the i32 arithmetic
+/// below (|Δ⁴| < 16 · 2²³, |Σ w d| < 194 · 2²³ < 2³¹ with Σ |w| ≤ 194).
+const SPREAD: i32 = 1 << 23;
+
 /// Computes the `n` points of row y into `out`: the nodes, then each segment by its
 /// cubic or, where the check fails, point by point.
-fn sparse_row(n: usize, y: i32, out: &mut impl RowOut, solver: &mut impl RowSolver) {
-    let Some((i0, nc)) = lattice(n) else {
+fn sparse_row<O: RowOut>(
+    n: usize,
+    y: i32,
+    cell: i32,
+    out: &mut O,
+    solver: &mut impl RowSolver,
+) {
+    // Cells up to 512 px (a pitch below 2²⁷ Px raw, which bounds the differences
+    // below); larger cells are solved point by point.
+    let lattice = cell
+        .checked_mul(STEP as i32)
+        .filter(|p| *p < 1 << 27)
+        .and_then(|p| Some((p, lattice(n)?)));
+    let Some((pitch, (i0, nc))) = lattice else {
         let mut hint = y;
         for i in 0..n {
             let p = solver.point(i as u16, y, hint);
@@ -206,14 +213,33 @@ fn sparse_row(n: usize, y: i32, out: &mut impl RowOut, solver: &mut impl RowSolv
             Err(_) => before = p,
         }
     }
-    let node = |out: &dyn RowOut, c: usize| -> ([i32; 2], bool) {
-        match usize::try_from(at(c)) {
+    // A node serves in a cubic when it is usable and within ±8192 px (Px raw ±2²⁹), so
+    // that the differences below fit i32.
+    let node = |out: &mut O, c: usize| -> ([i32; 2], bool) {
+        let (src, usable) = match usize::try_from(at(c)) {
             Ok(i) => (out.src(i), out.usable(i)),
             Err(_) => (before.src, before.usable()),
-        }
+        };
+        let bounded = |v: i32| v > -(1 << 29) && v < 1 << 29;
+        (src, usable && bounded(src[0]) && bounded(src[1]))
     };
+    // A window of five nodes from w0 (nc ≥ 4), slid along the row.
+    let mut w0 = 0usize;
+    let mut win = [
+        node(out, 0),
+        node(out, 1),
+        node(out, 2),
+        node(out, 3),
+        node(out, 4),
+    ];
     for c in 0..nc {
-        // The stencil (four nodes from s) and this segment's weights.
+        let s5 = c.saturating_sub(1).min(nc - 4);
+        if w0 < s5 {
+            // s5 grows by at most one per segment.
+            win = [win[1], win[2], win[3], win[4], node(out, s5 + 4)];
+            w0 = s5;
+        }
+        // The stencil (four nodes from s, inside the window) and the segment's weights.
         let (s, w) = if c == 0 {
             (0, &W_FIRST)
         } else if c + 1 == nc {
@@ -221,36 +247,64 @@ fn sparse_row(n: usize, y: i32, out: &mut impl RowOut, solver: &mut impl RowSolv
         } else {
             (c - 1, &W_MID)
         };
-        let stencil: [([i32; 2], bool); 4] = core::array::from_fn(|a| node(out, s + a));
-        // Δ⁴ over the five nodes that hold the stencil (nc ≥ 4).
-        let s5 = c.saturating_sub(1).min(nc - 4);
-        let f: [[i32; 2]; 5] = core::array::from_fn(|a| node(out, s5 + a).0);
-        let smooth = (0..2).all(|d| {
-            let d4 = f[0][d] as i64 - 4 * f[1][d] as i64 + 6 * f[2][d] as i64
-                - 4 * f[3][d] as i64
-                + f[4][d] as i64;
-            // 3/64 · |Δ⁴| ≤ TOLERANCE.
-            3 * d4.unsigned_abs() <= 64 * TOLERANCE as u64
-        });
-        let interpolate = smooth && stencil.iter().all(|n| n.1);
-        let hint = node(out, c).0[1];
-        for (m, wm) in w.iter().enumerate() {
-            let Ok(i) = usize::try_from(at(c) + 1 + m as i64) else {
-                continue;
-            };
-            if i >= n {
-                continue;
+        let so = s - w0;
+        let usable = win[so].1 && win[so + 1].1 && win[so + 2].1 && win[so + 3].1;
+        // The Δ⁴ check reads all five; all are bounded when the stencil and the fifth
+        // node are.
+        let bounded = usable && win[if so == 0 { 4 } else { 0 }].1;
+        // Differences from the middle node, x less the output's own step (the
+        // displacement's differences: small for any rotation, and Lagrange weights
+        // reproduce the linear part exactly), and Δ⁴ = Σ (1, −4, 6, −4, 1) v (the
+        // coefficients sum to zero and cancel the linear part: the same value).
+        let mid = win[2].0;
+        let mut d = [[0i32; 2]; 5];
+        let mut near = bounded;
+        if bounded {
+            // |v|, |mid| < 2²⁹ and |lin| ≤ 2·pitch < 2²⁸: every difference is below
+            // 2³⁰ + 2²⁸ < 2³¹.
+            let within = |v: i32| (v as u32).wrapping_add(SPREAD as u32) < 2 * SPREAD as u32;
+            let mut lin = pitch.wrapping_mul(-2);
+            for (da, node) in d.iter_mut().zip(&win) {
+                let vx = node.0[0] - mid[0] - lin;
+                let vy = node.0[1] - mid[1];
+                near &= within(vx) && within(vy);
+                *da = [vx, vy];
+                lin = lin.wrapping_add(pitch);
             }
-            if interpolate {
-                let v = |d: usize| {
-                    let sum: i64 = (0..4).map(|a| wm[a] * stencil[a].0[d] as i64).sum();
-                    // Round to nearest: ⌊(Σ + 64) / 128⌋.
-                    sat32((sum + 64) >> 7)
+        }
+        let d4 = |k: usize| d[0][k] - 4 * d[1][k] + 6 * d[2][k] - 4 * d[3][k] + d[4][k];
+        // 3/64 · |Δ⁴| ≤ TOLERANCE (|Δ⁴| < 2²⁷ by SPREAD).
+        let bound = 64 * TOLERANCE as u32;
+        let smooth =
+            near && 3 * d4(0).unsigned_abs() <= bound && 3 * d4(1).unsigned_abs() <= bound;
+        let base = at(c);
+        if smooth {
+            for (m, wm) in w.iter().enumerate() {
+                let i = base + 1 + m as i64;
+                if i < 0 || i >= n as i64 {
+                    continue;
+                }
+                let v = |k: usize| {
+                    let sum = wm[0] * d[so][k]
+                        + wm[1] * d[so + 1][k]
+                        + wm[2] * d[so + 2][k]
+                        + wm[3] * d[so + 3][k];
+                    // v = mid + (its output step) + Σ w d_a / 128, rounded to nearest;
+                    // |sum| < 194 · 2²³ < 2³¹ by SPREAD; the adds saturate.
+                    let lin = if k == 0 { (i - at(w0 + 2)) as i32 * cell } else { 0 };
+                    mid[k].saturating_add(lin.saturating_add((sum + 64) >> 7))
                 };
-                out.interpolated(i, [v(0), v(1)]);
-            } else {
+                out.interpolated(i as usize, [v(0), v(1)]);
+            }
+        } else {
+            let hint = win[c - w0].0[1];
+            for m in 1..STEP as i64 {
+                let i = base + m;
+                if i < 0 || i >= n as i64 {
+                    continue;
+                }
                 let p = solver.point(i as u16, y, hint);
-                out.solved(i, &p);
+                out.solved(i as usize, &p);
             }
         }
     }
@@ -264,20 +318,23 @@ struct OnKnots<'k, 'a, const K: usize> {
 }
 
 impl<'k, 'a, const K: usize> OnKnots<'k, 'a, K> {
-    /// The walkers for rows of `n` points, `x0` (Px raw) the first point's x, spanning to
-    /// `end`.
+    /// The walkers for rows whose point 0 is at `x0` (Px raw) and whose node 0 is point
+    /// `i0`, nodes `step` points apart, spanning to `end`.
     fn new(
         knots: &'k Knots<'a, K>,
-        n: usize,
-        x0: i32,
-        y0: i32,
+        [x0, y0]: [i32; 2],
+        (i0, step): (i32, usize),
         cell: i32,
         end: [i32; 2],
     ) -> Result<Self, WarpError> {
-        let i0 = lattice(n).map_or(0, |l| l.0);
         Ok(Self {
             knots,
-            nodes: RowWalker::spanning(knots, [x0 + i0 * cell, y0], cell * STEP as i32, end)?,
+            nodes: RowWalker::spanning(
+                knots,
+                [x0 + i0 * cell, y0],
+                cell.saturating_mul(step as i32),
+                end,
+            )?,
             points: RowWalker::spanning(knots, [x0, y0], cell, end)?,
         })
     }
@@ -307,10 +364,11 @@ impl<const K: usize> RowSolver for OnKnots<'_, '_, K> {
 /// node before it; the first error is kept.
 struct Exact<'w, 'a, O: ?Sized> {
     warp: &'w FrameWarp<'a, O>,
-    /// x of point 0 and of node 0, and the cell (Px raw).
+    /// x of point 0 and of node 0, and the cell (Px raw); points between nodes.
     x0: i32,
     node0: i32,
     cell: i32,
+    step: i32,
     guess: i32,
     error: Option<WarpError>,
 }
@@ -337,7 +395,7 @@ impl<O: OrientationSource + ?Sized> RowSolver for Exact<'_, '_, O> {
         if c == 0 {
             self.guess = y;
         }
-        let x = self.node0 + STEP as i32 * c as i32 * self.cell;
+        let x = self.node0 + self.step * c as i32 * self.cell;
         let p = self.solve(x, y, self.guess);
         self.guess = p.src[1];
         p
@@ -361,16 +419,17 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
     grid.check()?;
     if warp.camera.distortion().iter().any(|k| k.to_bits() != 0) {
         let cell = (grid.cell as i32) << PX_FRAC;
-        let exact = |half: i32, n: usize| Exact {
+        let exact = |half: i32, i0: i32, step: usize| Exact {
             warp,
             x0: half,
-            node0: half + lattice(n).map_or(0, |l| l.0) * cell,
+            node0: half + i0 * cell,
             cell,
+            step: step as i32,
             guess: 0,
             error: None,
         };
-        let cols = grid.cols as usize;
-        let (mut v, mut c) = (exact(0, cols), exact(cell / 2, cols - 1));
+        let i0 = lattice(grid.cols as usize).map_or(0, |l| l.0);
+        let (mut v, mut c) = (exact(0, i0, STEP), exact(cell / 2, 0, CENTRE_STEP));
         let stats = build(grid, warp.camera, out, stride, scratch, &mut v, &mut c)?;
         return match v.error.or(c.error) {
             Some(e) => Err(e),
@@ -396,9 +455,16 @@ pub fn build_on_knots<const K: usize>(
     // The grid is ≤ 16384 px: its positions fit i32 in Px.
     let end = [(x_last as i32) << PX_FRAC, (y_last as i32) << PX_FRAC];
     let cols = grid.cols as usize;
-    let mut v = OnKnots::new(knots, cols, 0, 0, cell, end)?;
-    let mut c = OnKnots::new(knots, cols - 1, half, half, cell, end)?;
-    build(grid, knots.camera(), out, stride, scratch, &mut v, &mut c)
+    let i0 = lattice(cols).map_or(0, |l| l.0);
+    // A pitch of four cells at 2 f_x or more is beyond the walker (cells of f/2 and
+    // more, a grid of a few vertices): the fast mesh then.
+    match (
+        OnKnots::new(knots, [0, 0], (i0, STEP), cell, end),
+        OnKnots::new(knots, [half, half], (0, CENTRE_STEP), cell, end),
+    ) {
+        (Ok(mut v), Ok(mut c)) => build(grid, knots.camera(), out, stride, scratch, &mut v, &mut c),
+        _ => super::fast::build_on_knots(knots, grid, out, stride, scratch),
+    }
 }
 
 /// The vertex rows, then the balancing with the centre rows.
@@ -415,6 +481,7 @@ fn build(
     let cell = (grid.cell as i32) << PX_FRAC;
     let cols = grid.cols as usize;
     let mut stats = MeshStats::default();
+    let edge = edges(camera);
     for j in 0..grid.rows as usize {
         let Some(row) = out.get_mut(j * stride..j * stride + cols) else {
             break;
@@ -423,19 +490,144 @@ fn build(
             row,
             camera,
             stats: &mut stats,
+            edge,
         };
-        sparse_row(cols, j as i32 * cell, &mut row, vertices);
+        sparse_row(cols, j as i32 * cell, cell, &mut row, vertices);
     }
     let half = cell / 2;
-    balance_rows(grid, out, stride, scratch, |j, row| {
-        sparse_row(cols - 1, j as i32 * cell + half, &mut CentreRow { row }, centres);
+    balance_rows(grid, out, stride, scratch, |j, top, bottom, row| {
+        centre_errors(j as i32 * cell + half, top, bottom, row, centres);
     })?;
     Ok(stats)
 }
 
+#[cfg(test)]
+static FALLBACKS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU32::new(0);
+
+/// Centre errors beyond ±4096 px (a vertex far off the sensor) are clamped, so that
+/// four of them sum in i32.
+const ERROR_CLAMP: i32 = 1 << 28;
+
+/// Centre nodes every 8th cell: the centre *error* (exact − bilinear, the curvature of
+/// the mapping over a cell) varies slowly along a row, more slowly than the source.
+pub const CENTRE_STEP: usize = 8;
+
+/// The largest second difference of the node errors around a segment for which the
+/// errors between are interpolated linearly (Px raw, 2⁻⁸ px: the linear interpolation
+/// then errs by at most |Δ²|/8 = 2⁻¹¹ px in a centre error, half of it in a vertex).
+pub const CENTRE_TOLERANCE: i32 = 1 << (PX_FRAC - 8);
+
+/// Cell row errors: exact − bilinear (the mean of the corners `top`[i], [i + 1],
+/// `bottom`[i], [i + 1]) at the centres of row y, into `row`. Solved at every
+/// [`CENTRE_STEP`]th centre and the last; between two nodes linear, unless the second
+/// difference of the node errors at either end exceeds [`CENTRE_TOLERANCE`] (or an error
+/// exceeds ±2²⁴ Px raw, 256 px), when the centres between are solved.
+fn centre_errors(
+    y: i32,
+    top: &[Vertex],
+    bottom: &[Vertex],
+    row: &mut [[i32; 2]],
+    solver: &mut impl RowSolver,
+) {
+    let n = row.len();
+    let error = |i: usize, src: [i32; 2]| -> [i32; 2] {
+        let (Some(t), Some(b)) = (top.get(i..i + 2), bottom.get(i..i + 2)) else {
+            return [0; 2];
+        };
+        let mx = mean4(t[0].x, t[1].x, b[0].x, b[1].x);
+        let my = mean4(t[0].y, t[1].y, b[0].y, b[1].y);
+        [
+            src[0].saturating_sub(mx).clamp(-ERROR_CLAMP, ERROR_CLAMP),
+            src[1].saturating_sub(my).clamp(-ERROR_CLAMP, ERROR_CLAMP),
+        ]
+    };
+    let Some(last) = n.checked_sub(1) else {
+        return;
+    };
+    // The nodes: every CENTRE_STEPth centre, then the last.
+    let mut hint = y;
+    let mut c = 0u16;
+    let mut i = 0usize;
+    loop {
+        let p = if i == last && i % CENTRE_STEP != 0 {
+            solver.point(i as u16, y, hint)
+        } else {
+            let p = solver.node(c, y);
+            c += 1;
+            p
+        };
+        hint = p.src[1];
+        if let Some(e) = row.get_mut(i) {
+            *e = error(i, p.src);
+        }
+        if i == last {
+            break;
+        }
+        i = (i + CENTRE_STEP).min(last);
+    }
+    let node = |row: &[[i32; 2]], i: usize| row.get(i).copied().unwrap_or_default();
+    // Δ² at node a (between its neighbours a − s and a + s'), per coordinate: uniform
+    // inside the row; at the ends and beside the last (shorter) segment it is not
+    // defined and counts as large only through the neighbouring interior nodes.
+    let curved = |row: &[[i32; 2]], a: usize| -> bool {
+        if a == 0 || a + CENTRE_STEP > last {
+            return false;
+        }
+        let (l, m, r) = (
+            node(row, a - CENTRE_STEP),
+            node(row, a),
+            node(row, a + CENTRE_STEP),
+        );
+        // |e| ≤ 2²⁸: the second difference is below 2³⁰.
+        (0..2).any(|k| (l[k] - 2 * m[k] + r[k]).abs() > CENTRE_TOLERANCE)
+    };
+    let mut a = 0usize;
+    while a < last {
+        let b = (a + CENTRE_STEP).min(last);
+        let (ea, eb) = (node(row, a), node(row, b));
+        let small = |v: i32| v.abs() < 1 << 24;
+        let linear = !curved(row, a)
+            && !curved(row, b)
+            && small(ea[0])
+            && small(ea[1])
+            && small(eb[0])
+            && small(eb[1]);
+        for k in a + 1..b {
+            let e = if linear {
+                // e_a + (e_b − e_a)·(k − a)/(b − a), rounded: |e_b − e_a| < 2²⁵, and
+                // 2·(k − a) < 16: the product is below 2²⁹.
+                let t = (k - a) as i32;
+                let len = (b - a) as i32;
+                let lerp = |u: i32, v: i32| u + ((v - u) * t * 2 + len) / (2 * len);
+                [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
+            } else {
+                #[cfg(test)]
+                FALLBACKS.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
+                // The vertex above the centre is half a cell away: its source row
+                // starts the band search.
+                let hint = top.get(k).map_or(y, |v| v.y);
+                let p = solver.point(k as u16, y, hint);
+                error(k, p.src)
+            };
+            if let Some(slot) = row.get_mut(k) {
+                *slot = e;
+            }
+        }
+        a = b;
+    }
+}
+
+/// ⌊(a + b + c + d + 2) / 4⌋ in i32 for any i32 inputs: the quarters and the sum of
+/// the remainders (each quarter below 2²⁹ in magnitude, so the sum fits).
+#[inline(always)]
+fn mean4(a: i32, b: i32, c: i32, d: i32) -> i32 {
+    (a >> 2) + (b >> 2) + (c >> 2) + (d >> 2) + (((a & 3) + (b & 3) + (c & 3) + (d & 3) + 2) >> 2)
+}
+
 /// [`MeshFit::Balanced`](super::MeshFit::Balanced)'s move of each vertex by half the
-/// mean centre error of its (up to four) cells, with cell row j's centre sources from
-/// `centres(j, row)` (written into `row`, cols − 1 entries).
+/// mean centre error of its (up to four) cells, with cell row j's centre errors from
+/// `centres(j, top, bottom, row)` (the unmoved vertex rows j and j + 1; written into
+/// `row`, cols − 1 entries, each within ±[`ERROR_CLAMP`]).
 ///
 /// Cell row j's errors need the unmoved vertex rows j and j + 1, and vertex row j moves
 /// once cell rows j − 1 and j are known: two rows of errors are all the memory.
@@ -444,77 +636,114 @@ fn balance_rows(
     out: &mut [Vertex],
     stride: usize,
     scratch: &mut [[i32; 2]],
-    mut centres: impl FnMut(usize, &mut [[i32; 2]]),
+    mut centres: impl FnMut(usize, &[Vertex], &[Vertex], &mut [[i32; 2]]),
 ) -> Result<(), WarpError> {
     let cols = grid.cols as usize;
     let rows = grid.rows as usize;
+    let too_small = WarpError::MeshTooLarge {
+        cols: grid.cols as u32,
+        rows: grid.rows as u32,
+    };
     if scratch.len() < 2 * cols {
-        return Err(WarpError::MeshTooLarge {
-            cols: grid.cols as u32,
-            rows: grid.rows as u32,
-        });
+        return Err(too_small);
     }
-    let (mut prev, rest) = scratch.split_at_mut(cols);
-    let mut cur = &mut rest[..cols];
-    // Centre errors beyond ±4096 px (a vertex far off the sensor) are clamped, so that
-    // four of them sum in i32.
-    const CLAMP: i64 = 1 << 28;
+    let (prev, rest) = scratch.split_at_mut(cols);
+    let (mut prev, mut cur) = (&mut prev[..cols - 1], &mut rest[..cols - 1]);
     for j in 0..rows {
-        if j + 1 < rows {
-            centres(j, &mut cur[..cols - 1]);
-            let (top, bottom) = (j * stride, (j + 1) * stride);
-            for i in 0..cols - 1 {
-                let corner = |k: usize| out.get(k).copied().unwrap_or_default();
-                let c = [
-                    corner(top + i),
-                    corner(top + i + 1),
-                    corner(bottom + i),
-                    corner(bottom + i + 1),
-                ];
-                let mean = |f: fn(&Vertex) -> i32| {
-                    let s: i64 = c.iter().map(|v| f(v) as i64).sum();
-                    (s + 2) >> 2
-                };
-                if let Some(e) = cur.get_mut(i) {
-                    *e = [
-                        (e[0] as i64 - mean(|v| v.x)).clamp(-CLAMP, CLAMP) as i32,
-                        (e[1] as i64 - mean(|v| v.y)).clamp(-CLAMP, CLAMP) as i32,
-                    ];
-                }
-            }
+        let below = j + 1 < rows;
+        if below {
+            let top = out.get(j * stride..j * stride + cols).ok_or(too_small)?;
+            let bottom = out
+                .get((j + 1) * stride..(j + 1) * stride + cols)
+                .ok_or(too_small)?;
+            centres(j, top, bottom, cur);
         }
-        let row = out.get_mut(j * stride..j * stride + cols).unwrap_or(&mut []);
-        for (i, v) in row.iter_mut().enumerate() {
-            let mut sum = [0i32; 2];
-            let mut n = 0u32;
-            let mut add = |e: Option<&[i32; 2]>| {
-                if let Some(e) = e {
-                    sum[0] += e[0];
-                    sum[1] += e[1];
-                    n += 1;
-                }
-            };
-            let left = i.checked_sub(1);
-            let right = (i + 1 < cols).then_some(i);
-            if j > 0 {
-                add(left.and_then(|l| prev.get(l)));
-                add(right.and_then(|r| prev.get(r)));
-            }
-            if j + 1 < rows {
-                add(left.and_then(|l| cur.get(l)));
-                add(right.and_then(|r| cur.get(r)));
-            }
-            // n is 1, 2 or 4 cells: the shift of s / 2n, truncated toward zero.
-            let d = |s: i32| match n {
-                0 => 0,
-                1 => s / 2,
-                2 => s / 4,
-                _ => s / 8,
-            };
-            v.x = v.x.saturating_add(d(sum[0]));
-            v.y = v.y.saturating_add(d(sum[1]));
+        let row = out
+            .get_mut(j * stride..j * stride + cols)
+            .ok_or(too_small)?;
+        // The cell rows around vertex row j: above (j − 1) and below (j).
+        let (a, b): (&[[i32; 2]], &[[i32; 2]]) = match (j > 0, below) {
+            (true, true) => (prev, cur),
+            (true, false) => (prev, prev),
+            _ => (cur, cur),
+        };
+        // Half the mean of n cells' errors is s / 2n, truncated toward zero: n = 4 for
+        // inner vertices of inner rows, 2 at an edge, 1 at a corner. A single cell row
+        // (the first and last vertex rows) is summed twice (a = b), which doubles both
+        // s and n: s / 8 inside a row, s / 4 at its ends, in every row.
+        let add = |v: &mut Vertex, s: [i32; 2], n: i32| {
+            v.x = v.x.saturating_add(s[0] / n);
+            v.y = v.y.saturating_add(s[1] / n);
+        };
+        let div = 8;
+        let sum2 = |p: &[i32; 2], q: &[i32; 2]| [p[0] + q[0], p[1] + q[1]];
+        if let (Some(v), Some(ea), Some(eb)) = (row.first_mut(), a.first(), b.first()) {
+            add(v, sum2(ea, eb), div / 2);
+        }
+        if let (Some(v), Some(ea), Some(eb)) = (row.last_mut(), a.last(), b.last()) {
+            add(v, sum2(ea, eb), div / 2);
+        }
+        let inner = row.len().saturating_sub(1);
+        for ((v, wa), wb) in row
+            .get_mut(1..inner)
+            .unwrap_or(&mut [])
+            .iter_mut()
+            .zip(a.windows(2))
+            .zip(b.windows(2))
+        {
+            let s = sum2(&sum2(&wa[0], &wa[1]), &sum2(&wb[0], &wb[1]));
+            add(v, s, div);
         }
         core::mem::swap(&mut prev, &mut cur);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+    use crate::math::{Quat, Vec3, Q30};
+    use crate::time::Instant;
+    use crate::timeline::{TimeMap, Timeline};
+    use crate::warp::{mesh, MeshFit};
+
+    fn camera(w: u32, h: u32, f: f64, distortion: [f64; 2]) -> Camera {
+        let mut c = CameraConfig::pinhole(w, h, f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+        c.readout_time = 0.02;
+        c.distortion = distortion;
+        Camera::new(&c).unwrap()
+    }
+
+    /// A 2 kHz timeline of a 10 rad/s rotation about (1, −0.7, 0.4).
+    fn spinning() -> Timeline<128> {
+        let mut tl = Timeline::new(TimeMap::default());
+        let n = (1.0f64 + 0.49 + 0.16).sqrt();
+        for k in 0..100 {
+            let t = 0.09 + k as f64 * 0.0005;
+            let h = 10.0 * t / 2.0 / n;
+            let q = Quat::exp(Vec3::<Q30>::from_f64([h, -0.7 * h, 0.4 * h]));
+            tl.push(Instant::from_secs_f64(t), q).unwrap();
+        }
+        tl
+    }
+
+    fn build(cam: &Camera, tl: &Timeline<128>, fit: MeshFit) -> (Vec<Vertex>, MeshStats) {
+        let t = Instant::from_secs_f64(0.1);
+        let qv = tl.orientation_at(Instant::from_secs_f64(0.11)).unwrap();
+        let warp = FrameWarp::new(cam, t, qv, tl);
+        let grid = MeshGrid::covering(cam, 16).unwrap();
+        let mut v = vec![Vertex::default(); grid.len()];
+        let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
+        let stats = mesh::build_mesh_fit(&warp, grid, fit, &mut v, &mut s).unwrap();
+        (v, stats)
+    }
+
+    #[test]
+    fn counts() {
+        let cam = camera(1280, 720, 1000.0, [0.0; 2]);
+        let tl = spinning();
+        let (_, s) = build(&cam, &tl, MeshFit::Sparse);
+        println!("{s:?} centre fallbacks {}", FALLBACKS.load(core::sync::atomic::Ordering::Relaxed));
+    }
 }
