@@ -1,4 +1,5 @@
-//! Time to build one frame's warp on the host: the 16-px mesh (exact, balanced and fast)
+//! Time to build one frame's warp on the host: the 16-px mesh (exact, balanced, fast and
+//! sparse)
 //! and 32 strips of a 1920 × 1080 frame, 20 ms readout, 10 rad/s, from a 2 kHz timeline.
 //! `cargo bench -p gyrowarp-sim --bench warp`.
 
@@ -8,7 +9,7 @@ use gyrowarp_core::math::{Quat, Vec3, Q30};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use gyrowarp_core::warp::{
-    fast, mesh, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
+    fast, mesh, sparse, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
 };
 
 fn setup() -> (Camera, Box<Timeline<128>>, Quat) {
@@ -59,6 +60,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("mesh 16 px fast (121x69)", |b| {
         b.iter(|| mesh::build_mesh_fit(&warp, grid, MeshFit::Fast, &mut v, &mut scratch).unwrap())
     });
+    g.bench_function("mesh 16 px sparse (121x69)", |b| {
+        b.iter(|| mesh::build_mesh_fit(&warp, grid, MeshFit::Sparse, &mut v, &mut scratch).unwrap())
+    });
     g.bench_function("32 strips", |b| {
         b.iter(|| StripTable::<32>::build(&warp).unwrap())
     });
@@ -67,6 +71,14 @@ fn bench(c: &mut Criterion) {
             let knots = Knots::<DEFAULT_KNOTS>::new(&warp).unwrap();
             let s = StripTable::<32>::build_on_knots(&warp, &knots).unwrap();
             fast::build_on_knots(&knots, grid, &mut v, grid.cols as usize, &mut scratch).unwrap();
+            s
+        })
+    });
+    g.bench_function("knots + 32 strips on the knots + mesh 16 px sparse", |b| {
+        b.iter(|| {
+            let knots = Knots::<DEFAULT_KNOTS>::new(&warp).unwrap();
+            let s = StripTable::<32>::build_on_knots(&warp, &knots).unwrap();
+            sparse::build_on_knots(&knots, grid, &mut v, grid.cols as usize, &mut scratch).unwrap();
             s
         })
     });

@@ -239,7 +239,9 @@ fn mesh_error(
     let ex_mesh = analysis::exact_mesh(&exact, &g).unwrap();
     let ex_vals: Vec<[f64; 2]> = match fit {
         MeshFit::Exact => ex_mesh.iter().map(|p| p.src).collect(),
-        MeshFit::Balanced | MeshFit::Fast | MeshFit::Sparse => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
+        MeshFit::Balanced | MeshFit::Fast | MeshFit::Sparse => {
+            analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap()
+        }
     };
     let mut quant = ErrorStats::default();
     for (k, (c, e)) in core_vals.iter().zip(&ex_vals).enumerate() {
@@ -357,7 +359,8 @@ fn sparse_mesh_against_the_exact_mapping() {
                 let grid = MeshGrid::covering(&f.cam, 16).unwrap();
                 let mut v = vec![Vertex::default(); grid.len()];
                 let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
-                let st = mesh::build_mesh_fit(&warp, grid, MeshFit::Sparse, &mut v, &mut s).unwrap();
+                let st =
+                    mesh::build_mesh_fit(&warp, grid, MeshFit::Sparse, &mut v, &mut s).unwrap();
                 let _ = grid_v;
                 st.iterations
             };
@@ -399,7 +402,16 @@ fn mesh_16px_every_pixel_of_one_frame() {
 
 #[test]
 fn core_strips_match_the_reference_strips() {
-    let case = &cases()[3];
+    for case in [&cases()[3], &cases()[4]] {
+        for on_knots in [false, true] {
+            strips_against_the_reference(case, on_knots);
+        }
+    }
+}
+
+/// The core's 32 strips (row times by the iteration, or on the knots with the rotations
+/// interpolated between them) against the reference's held strips.
+fn strips_against_the_reference(case: &Case, on_knots: bool) {
     let f = frame(case, 0.1);
     let warp = FrameWarp::new(
         &f.cam,
@@ -407,7 +419,14 @@ fn core_strips_match_the_reference_strips() {
         core_quat(&f.qv),
         &f.core_tl,
     );
-    let strips = StripTable::<32>::build(&warp).unwrap();
+    let strips = if on_knots {
+        let knots =
+            gyrowarp_core::warp::Knots::<{ gyrowarp_core::warp::DEFAULT_KNOTS }>::new(&warp)
+                .unwrap();
+        StripTable::<32>::build_on_knots(&warp, &knots).unwrap()
+    } else {
+        StripTable::<32>::build(&warp).unwrap()
+    };
     let exact = f.exact();
     let refs = analysis::Strips::build(&exact, 32, analysis::StripMode::Held).unwrap();
     let mut e = ErrorStats::default();
@@ -420,7 +439,10 @@ fn core_strips_match_the_reference_strips() {
         let r = refs.source(&f.ref_cam, p[0], p[1]).unwrap();
         e.add_points(c, r, p);
     }
-    println!("core strips vs reference strips: max {:.6} px", e.max);
+    println!(
+        "core strips (on knots: {on_knots}) vs reference strips, {}: max {:.6} px",
+        case.name, e.max
+    );
     assert!(e.n > 1000);
     assert!(e.max < 2e-3, "{e:?}");
 }
@@ -531,4 +553,3 @@ fn bottom_to_top_readout_mirrors_the_row_times() {
     let b = f.exact().source(960.0, 100.0).unwrap();
     assert!((a.src[1] - b.src[1]).abs() > 10.0, "{a:?} {b:?}");
 }
-

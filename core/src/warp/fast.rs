@@ -105,7 +105,8 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     #[inline(never)]
     fn forms_at(&mut self, k: usize, i: u16) {
         let nx = sat32(self.camera.ray(self.x0 + i as i32 * self.cell, 0)[0]);
-        self.knots.forms_into(&mut self.forms, k, nx, self.ny, self.step);
+        self.knots
+            .forms_into(&mut self.forms, k, nx, self.ny, self.step);
     }
 
     /// Point i of row y (Px raw). Consecutive calls along a row (i = 0, 1, …) advance

@@ -48,6 +48,7 @@ use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
 use crate::math::q::{round_shift, sat32};
 use crate::math::recip::recip;
 use crate::math::wide::mul_i32;
+use crate::math::{Quat, Q30};
 use crate::time::{Duration, Instant};
 
 use super::{FrameWarp, OrientationSource, WarpError};
@@ -80,6 +81,8 @@ pub struct Knot {
     pub r: [[i32; 3]; 3],
     /// η_k = (Y_k − c_y)/f_y, Q28.
     pub eta: i32,
+    /// R_wc(t_k)ᵀ R_v as the quaternion q(t_k)* ⊗ q_v (R above is its matrix).
+    pub q: Quat,
 }
 
 /// The six linear forms of one band at one output ray and their increments per mesh
@@ -174,11 +177,18 @@ impl<'a, const K: usize> Knots<'a, K> {
         let mut knots = [Knot::default(); K];
         for (knot, &row) in knots.iter_mut().zip(&rows).take(len) {
             let time = cam.row_time(warp.t_frame, row);
-            let r = warp.relative_rotation(time)?.to_mat3().to_bits();
+            let q = warp.relative_rotation(time)?;
+            let r = q.to_mat3().to_bits();
             // (Y − c_y)/f_y in Q28, as the camera's own output rays; |η| < 8 for rows of
             // a checked camera and its margin (70.5° ↔ 2.83), so the narrowing is exact.
             let eta = sat32(cam.ray(0, row)[1]);
-            *knot = Knot { row, time, r, eta };
+            *knot = Knot {
+                row,
+                time,
+                r,
+                eta,
+                q,
+            };
         }
         let mut out = Self {
             camera: cam,
@@ -434,6 +444,18 @@ impl<'a, const K: usize> Knots<'a, K> {
                 Resolve::Up => k = search.step(k, 1),
             }
         }
+    }
+
+    /// The sensor rotation R_wc(t)ᵀ R_v at a solved point's instant, from its band's
+    /// knots: nlerp(q_k, q_{k+1}, α). Between two knots on the timeline's entries the
+    /// timeline itself is the slerp of the same two orientations (q_v multiplies both on
+    /// the right), and nlerp's angle differs from slerp's by O(φ³) for the half-angle φ
+    /// between the knots: about 10⁻⁹ rad for a band of 5 mrad (10 rad/s, 0.5 ms), while
+    /// the lookup it replaces is a search, a log and an exp.
+    pub fn rotation_of(&self, p: &KnotPoint) -> Quat {
+        let lo = self.knots.get(p.band).copied().unwrap_or_default();
+        let up = self.knots.get(p.band + 1).copied().unwrap_or(lo);
+        lo.q.nlerp(up.q, Q30::from_bits(p.alpha))
     }
 
     /// The capture instant of a solved point: t_k + α (t_{k+1} − t_k).

@@ -156,9 +156,9 @@ impl RowOut for VertexRow<'_> {
     }
 
     fn usable(&self, i: usize) -> bool {
-        self.row.get(i).is_some_and(|v| {
-            matches!(v.status, VertexStatus::Valid | VertexStatus::OutsideFrame)
-        })
+        self.row
+            .get(i)
+            .is_some_and(|v| matches!(v.status, VertexStatus::Valid | VertexStatus::OutsideFrame))
     }
 }
 
@@ -180,13 +180,7 @@ const SPREAD: i32 = 1 << 23;
 
 /// Computes the `n` points of row y into `out`: the nodes, then each segment by its
 /// cubic or, where the check fails, point by point.
-fn sparse_row<O: RowOut>(
-    n: usize,
-    y: i32,
-    cell: i32,
-    out: &mut O,
-    solver: &mut impl RowSolver,
-) {
+fn sparse_row<O: RowOut>(n: usize, y: i32, cell: i32, out: &mut O, solver: &mut impl RowSolver) {
     // Cells up to 512 px (a pitch below 2²⁷ Px raw, which bounds the differences
     // below); larger cells are solved point by point.
     let lattice = cell
@@ -275,8 +269,7 @@ fn sparse_row<O: RowOut>(
         let d4 = |k: usize| d[0][k] - 4 * d[1][k] + 6 * d[2][k] - 4 * d[3][k] + d[4][k];
         // 3/64 · |Δ⁴| ≤ TOLERANCE (|Δ⁴| < 2²⁷ by SPREAD).
         let bound = 64 * TOLERANCE as u32;
-        let smooth =
-            near && 3 * d4(0).unsigned_abs() <= bound && 3 * d4(1).unsigned_abs() <= bound;
+        let smooth = near && 3 * d4(0).unsigned_abs() <= bound && 3 * d4(1).unsigned_abs() <= bound;
         let base = at(c);
         if smooth {
             for (m, wm) in w.iter().enumerate() {
@@ -291,7 +284,11 @@ fn sparse_row<O: RowOut>(
                         + wm[3] * d[so + 3][k];
                     // v = mid + (its output step) + Σ w d_a / 128, rounded to nearest;
                     // |sum| < 194 · 2²³ < 2³¹ by SPREAD; the adds saturate.
-                    let lin = if k == 0 { (i - at(w0 + 2)) as i32 * cell } else { 0 };
+                    let lin = if k == 0 {
+                        (i - at(w0 + 2)) as i32 * cell
+                    } else {
+                        0
+                    };
                     mid[k].saturating_add(lin.saturating_add((sum + 64) >> 7))
                 };
                 out.interpolated(i as usize, [v(0), v(1)]);
@@ -501,9 +498,6 @@ fn build(
     Ok(stats)
 }
 
-#[cfg(test)]
-static FALLBACKS: core::sync::atomic::AtomicU32 = core::sync::atomic::AtomicU32::new(0);
-
 /// Centre errors beyond ±4096 px (a vertex far off the sensor) are clamped, so that
 /// four of them sum in i32.
 const ERROR_CLAMP: i32 = 1 << 28;
@@ -511,6 +505,8 @@ const ERROR_CLAMP: i32 = 1 << 28;
 /// Centre nodes every 8th cell: the centre *error* (exact − bilinear, the curvature of
 /// the mapping over a cell) varies slowly along a row, more slowly than the source.
 pub const CENTRE_STEP: usize = 8;
+// The linear fill shifts by log2(2 · CENTRE_STEP).
+const _: () = assert!(CENTRE_STEP.is_power_of_two());
 
 /// The largest second difference of the node errors around a segment for which the
 /// errors between are interpolated linearly (Px raw, 2⁻⁸ px: the linear interpolation
@@ -598,11 +594,17 @@ fn centre_errors(
                 // 2·(k − a) < 16: the product is below 2²⁹.
                 let t = (k - a) as i32;
                 let len = (b - a) as i32;
-                let lerp = |u: i32, v: i32| u + ((v - u) * t * 2 + len) / (2 * len);
+                let lerp = |u: i32, v: i32| {
+                    let num = (v - u) * t * 2 + len;
+                    // A full segment divides by a power of two: a shift (floored).
+                    u + if len == CENTRE_STEP as i32 {
+                        num >> (CENTRE_STEP.trailing_zeros() + 1)
+                    } else {
+                        num.div_euclid(2 * len)
+                    }
+                };
                 [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
             } else {
-                #[cfg(test)]
-                FALLBACKS.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
                 // The vertex above the centre is half a cell away: its source row
                 // starts the band search.
                 let hint = top.get(k).map_or(y, |v| v.y);
@@ -671,28 +673,24 @@ fn balance_rows(
         // inner vertices of inner rows, 2 at an edge, 1 at a corner. A single cell row
         // (the first and last vertex rows) is summed twice (a = b), which doubles both
         // s and n: s / 8 inside a row, s / 4 at its ends, in every row.
-        let add = |v: &mut Vertex, s: [i32; 2], n: i32| {
-            v.x = v.x.saturating_add(s[0] / n);
-            v.y = v.y.saturating_add(s[1] / n);
+        // Vertex i gets (c[i − 1] + c[i]) / 8 with c[i] = a[i] + b[i] the column sum of
+        // cell i (none beyond the row's ends: there c is counted twice, / 4 of one).
+        let add = |v: &mut Vertex, s: [i32; 2], shift_div: i32| {
+            v.x = v.x.saturating_add(s[0] / shift_div);
+            v.y = v.y.saturating_add(s[1] / shift_div);
         };
-        let div = 8;
-        let sum2 = |p: &[i32; 2], q: &[i32; 2]| [p[0] + q[0], p[1] + q[1]];
-        if let (Some(v), Some(ea), Some(eb)) = (row.first_mut(), a.first(), b.first()) {
-            add(v, sum2(ea, eb), div / 2);
-        }
-        if let (Some(v), Some(ea), Some(eb)) = (row.last_mut(), a.last(), b.last()) {
-            add(v, sum2(ea, eb), div / 2);
-        }
-        let inner = row.len().saturating_sub(1);
-        for ((v, wa), wb) in row
-            .get_mut(1..inner)
-            .unwrap_or(&mut [])
-            .iter_mut()
-            .zip(a.windows(2))
-            .zip(b.windows(2))
-        {
-            let s = sum2(&sum2(&wa[0], &wa[1]), &sum2(&wb[0], &wb[1]));
-            add(v, s, div);
+        let mut left: Option<[i32; 2]> = None;
+        for (i, v) in row.iter_mut().enumerate() {
+            let c = match (a.get(i), b.get(i)) {
+                (Some(p), Some(q)) => Some([p[0] + q[0], p[1] + q[1]]),
+                _ => None,
+            };
+            match (left, c) {
+                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 8),
+                (Some(e), None) | (None, Some(e)) => add(v, e, 4),
+                (None, None) => {}
+            }
+            left = c;
         }
         core::mem::swap(&mut prev, &mut cur);
     }
@@ -709,7 +707,8 @@ mod tests {
     use crate::warp::{mesh, MeshFit};
 
     fn camera(w: u32, h: u32, f: f64, distortion: [f64; 2]) -> Camera {
-        let mut c = CameraConfig::pinhole(w, h, f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+        let mut c =
+            CameraConfig::pinhole(w, h, f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
         c.readout_time = 0.02;
         c.distortion = distortion;
         Camera::new(&c).unwrap()
@@ -740,10 +739,181 @@ mod tests {
     }
 
     #[test]
-    fn counts() {
-        let cam = camera(1280, 720, 1000.0, [0.0; 2]);
+    fn sparse_vertices_agree_with_the_exact_balanced_ones() {
         let tl = spinning();
-        let (_, s) = build(&cam, &tl, MeshFit::Sparse);
-        println!("{s:?} centre fallbacks {}", FALLBACKS.load(core::sync::atomic::Ordering::Relaxed));
+        for (cam, limit) in [
+            // 10 rad/s at f = 250 px: within 1/200 px (Px raw 2^16), as the fast path.
+            (camera(320, 240, 250.0, [0.0; 2]), 65_536 / 200),
+            (camera(1280, 720, 1000.0, [0.0; 2]), 65_536 / 200),
+            // With a lens (nodes by the exact iteration).
+            (camera(320, 240, 250.0, [-0.1, 0.02]), 65_536 / 200),
+        ] {
+            let (sparse, s) = build(&cam, &tl, MeshFit::Sparse);
+            let (exact, e) = build(&cam, &tl, MeshFit::Balanced);
+            assert_eq!(s.not_converged, 0);
+            assert_eq!((s.valid, s.invalid), (e.valid, e.invalid));
+            let mut worst = 0i64;
+            for (f, e) in sparse.iter().zip(&exact) {
+                if e.status == VertexStatus::Valid {
+                    assert_eq!(f.status, e.status);
+                    worst = worst.max((f.x as i64 - e.x as i64).abs());
+                    worst = worst.max((f.y as i64 - e.y as i64).abs());
+                }
+            }
+            assert!(worst < limit, "{worst}");
+            // At f = 1000 px, far fewer band evaluations than vertices (nodes every
+            // 4th, a few segments solved; each solve is one evaluation plus its band
+            // moves). At f = 250 px the same cells span 4× the angle: many segments fail
+            // the check and are solved.
+            let grid = MeshGrid::covering(&cam, 16).unwrap();
+            if cam.width() == 1280 {
+                assert!(s.iterations < grid.len() as u32 / 2, "{s:?} {}", grid.len());
+            }
+        }
+    }
+
+    /// A row solver over an analytic function of the point's x (Px raw), counting the
+    /// points it is asked to solve one by one.
+    struct Analytic<F> {
+        f: F,
+        cell: i32,
+        i0: i32,
+        solved: Vec<u16>,
+    }
+
+    impl<F: Fn(i64) -> [i32; 2]> RowSolver for Analytic<F> {
+        fn node(&mut self, c: u16, _y: i32) -> Solved {
+            let x = (self.i0 as i64 + STEP as i64 * c as i64) * self.cell as i64;
+            Solved {
+                src: (self.f)(x),
+                converged: true,
+                in_range: true,
+                effort: 1,
+            }
+        }
+
+        fn point(&mut self, i: u16, _y: i32, _hint: i32) -> Solved {
+            self.solved.push(i);
+            Solved {
+                src: (self.f)(i as i64 * self.cell as i64),
+                converged: true,
+                in_range: true,
+                effort: 1,
+            }
+        }
+    }
+
+    fn row_of<F: Fn(i64) -> [i32; 2]>(n: usize, f: F) -> (Vec<Vertex>, Vec<u16>) {
+        let cam = camera(1280, 720, 1000.0, [0.0; 2]);
+        let cell = 16 << PX_FRAC;
+        let mut solver = Analytic {
+            f,
+            cell,
+            i0: lattice(n).map_or(0, |l| l.0),
+            solved: Vec::new(),
+        };
+        let mut row = vec![Vertex::default(); n];
+        let mut stats = MeshStats::default();
+        let mut out = VertexRow {
+            row: &mut row,
+            camera: &cam,
+            stats: &mut stats,
+            edge: edges(&cam),
+        };
+        sparse_row(n, 0, cell, &mut out, &mut solver);
+        (row, solver.solved)
+    }
+
+    #[test]
+    fn smooth_rows_are_interpolated_and_kinks_are_solved() {
+        let px = |v: f64| (v * 65_536.0).round() as i32;
+        // A gently curved displacement (a rotation's x² / f term): every point between
+        // the nodes is interpolated, within 2^-12 px of the function.
+        let smooth = |x: i64| {
+            let u = x as f64 / 65_536.0;
+            [
+                px(u + 3.0 + (u - 640.0).powi(2) / 4000.0),
+                px(200.0 + u * 0.01),
+            ]
+        };
+        for n in [81, 80, 121, 17] {
+            let (row, solved) = row_of(n, smooth);
+            assert!(solved.is_empty(), "{n}: {solved:?}");
+            for (i, v) in row.iter().enumerate() {
+                let want = smooth(i as i64 * (16 << PX_FRAC));
+                assert!(
+                    (v.x - want[0]).abs() <= TOLERANCE && (v.y - want[1]).abs() <= 2,
+                    "{n} {i}"
+                );
+            }
+        }
+        // A kink (the slope changes by 1 % at x = 500 px, a change of rate inside the
+        // row): the segments whose Δ⁴ sees it are solved, the others interpolated.
+        let kinked = |x: i64| {
+            let u = x as f64 / 65_536.0;
+            [px(u + 0.01 * (u - 500.0).max(0.0)), px(100.0)]
+        };
+        let (row, solved) = row_of(81, kinked);
+        assert!(!solved.is_empty() && solved.len() < 40, "{solved:?}");
+        assert!(
+            solved.iter().all(|&i| (i as i32 * 16 - 500).abs() < 4 * 64),
+            "{solved:?}"
+        );
+        for (i, v) in row.iter().enumerate() {
+            let want = kinked(i as i64 * (16 << PX_FRAC));
+            assert!(
+                (v.x - want[0]).abs() <= TOLERANCE,
+                "{i}: {} {}",
+                v.x,
+                want[0]
+            );
+        }
+        // Rows too short for five nodes are solved point by point.
+        let (_, solved) = row_of(12, smooth);
+        assert_eq!(solved.len(), 12);
+    }
+
+    #[test]
+    fn wild_nodes_never_panic_and_are_not_interpolated() {
+        // Saturated, alternating and huge values (overflow checks are on in tests).
+        for f in [
+            (|x: i64| {
+                if (x >> 20) % 3 == 0 {
+                    [i32::MAX, i32::MIN]
+                } else {
+                    [i32::MIN, 7]
+                }
+            }) as fn(i64) -> [i32; 2],
+            |x: i64| [(x as i32).wrapping_mul(977), -(x as i32).wrapping_mul(31)],
+            |_| [1 << 29, -(1 << 29)],
+        ] {
+            let (row, solved) = row_of(81, f);
+            // Every interpolated point lies between nodes that passed the checks.
+            assert!(row.len() == 81 && !solved.is_empty());
+        }
+        // The balancing with wild vertices and errors: no panic.
+        let grid = MeshGrid {
+            cols: 5,
+            rows: 3,
+            cell: 16,
+        };
+        let mut v = vec![
+            Vertex {
+                x: i32::MAX,
+                y: i32::MIN,
+                status: VertexStatus::Valid
+            };
+            15
+        ];
+        let mut scratch = vec![[0; 2]; 10];
+        balance_rows(grid, &mut v, 5, &mut scratch, |_, _, _, row| {
+            row.iter_mut()
+                .for_each(|e| *e = [ERROR_CLAMP, -ERROR_CLAMP]);
+        })
+        .unwrap();
+        assert_eq!(
+            balance_rows(grid, &mut v, 5, &mut [[0; 2]; 9], |_, _, _, _| {}),
+            Err(WarpError::MeshTooLarge { cols: 5, rows: 3 })
+        );
     }
 }

@@ -158,12 +158,16 @@ impl<const S: usize> StripTable<S> {
     pub fn build<O: OrientationSource + ?Sized>(
         warp: &FrameWarp<'_, O>,
     ) -> Result<Self, WarpError> {
-        Self::build_with(warp, |x, y| Ok(warp.solve(x, y, y)?.row_time))
+        Self::build_with(warp, |x, y| {
+            let t = warp.solve(x, y, y)?.row_time;
+            Ok((t, warp.relative_rotation(t)?))
+        })
     }
 
     /// [`Self::build`] with each strip's row time solved on the frame's [`Knots`] (as
-    /// the fast mesh solves its vertices) instead of by iteration: one orientation lookup
-    /// per strip.
+    /// the fast mesh solves its vertices) instead of by iteration, and its rotation
+    /// interpolated between the band's knots ([`Knots::rotation_of`]): no orientation
+    /// lookup.
     pub fn build_on_knots<O: OrientationSource + ?Sized, const K: usize>(
         warp: &FrameWarp<'_, O>,
         knots: &Knots<'_, K>,
@@ -175,14 +179,15 @@ impl<const S: usize> StripTable<S> {
             let start = band.unwrap_or_else(|| knots.band_of_row(y));
             let p = knots.solve(x, y, start).ok_or(WarpError::BadGrid)?;
             band = Some(p.band);
-            Ok(knots.time_of(&p))
+            Ok((knots.time_of(&p), knots.rotation_of(&p)))
         })
     }
 
-    /// The strips with the row time of each centre from `row_time(x, y)` (Px raw).
+    /// The strips with the row time and rotation of each centre from `row_time(x, y)`
+    /// (Px raw).
     fn build_with(
         warp: &FrameWarp<'_, impl OrientationSource + ?Sized>,
-        mut row_time: impl FnMut(i32, i32) -> Result<Instant, WarpError>,
+        mut row_time: impl FnMut(i32, i32) -> Result<(Instant, Quat), WarpError>,
     ) -> Result<Self, WarpError> {
         let cam = warp.camera;
         let h = cam.height() as usize;
@@ -196,8 +201,7 @@ impl<const S: usize> StripTable<S> {
             let end = (s + 1) * h / S;
             // Middle row of the band in Px: (first + end − 1)/2.
             let y_c = (((first + end) as i32 - 1) << PX_FRAC) / 2;
-            let t = row_time(x_c, y_c)?;
-            let rotation = warp.relative_rotation(t)?;
+            let (t, rotation) = row_time(x_c, y_c)?;
             *strip = Strip {
                 first_row: first as u16,
                 rows: (end - first) as u16,
