@@ -675,9 +675,12 @@ fn balance_rows(
         // s and n: s / 8 inside a row, s / 4 at its ends, in every row.
         // Vertex i gets (c[i − 1] + c[i]) / 8 with c[i] = a[i] + b[i] the column sum of
         // cell i (none beyond the row's ends: there c is counted twice, / 4 of one).
-        let add = |v: &mut Vertex, s: [i32; 2], shift_div: i32| {
-            v.x = v.x.saturating_add(s[0] / shift_div);
-            v.y = v.y.saturating_add(s[1] / shift_div);
+        // s / 2^k truncated toward zero, as shifts (no division on an M0): the bias
+        // 2^k − 1 for negative s; |s| ≤ 2³⁰, so the add cannot overflow.
+        let add = |v: &mut Vertex, s: [i32; 2], k: u32| {
+            let div = |s: i32| (s + ((s >> 31) & ((1 << k) - 1))) >> k;
+            v.x = v.x.saturating_add(div(s[0]));
+            v.y = v.y.saturating_add(div(s[1]));
         };
         let mut left: Option<[i32; 2]> = None;
         for (i, v) in row.iter_mut().enumerate() {
@@ -686,8 +689,8 @@ fn balance_rows(
                 _ => None,
             };
             match (left, c) {
-                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 8),
-                (Some(e), None) | (None, Some(e)) => add(v, e, 4),
+                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 3),
+                (Some(e), None) | (None, Some(e)) => add(v, e, 2),
                 (None, None) => {}
             }
             left = c;
