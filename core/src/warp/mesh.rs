@@ -185,17 +185,17 @@ pub enum MeshFit {
     #[default]
     Balanced,
     /// The fast path ([`super::fast`]): vertices from per-frame orientation knots in
-    /// source time, forward-differenced along the rows, balanced by the mesh's own second
-    /// differences instead of a solve per cell. Pinhole cameras only (with a lens it
+    /// source time, forward-differenced along the rows, balanced with the cell centres
+    /// solved on the knots as well. Pinhole cameras only (with a lens it
     /// builds [`Self::Balanced`]); its error against the exact mapping is in
     /// docs/warp-accuracy.md.
     Fast,
-    /// The sparse path ([`super::sparse`]): every 4th point of each grid row (vertices
-    /// and cell centres) solved as [`Self::Fast`] solves it, the three between them
-    /// interpolated by cubics where the nodes' fourth difference says the cubic is
-    /// within 2⁻¹² px (else solved too), then balanced as [`Self::Balanced`]. With a lens
-    /// the nodes are solved by the exact iteration. Its error against the exact mapping
-    /// is in docs/warp-accuracy.md.
+    /// The sparse path ([`super::sparse`]): every 4th vertex of each grid row solved as
+    /// [`Self::Fast`] solves it, the three between them interpolated by cubics where the
+    /// nodes' fourth difference says the cubic is within 2⁻¹² px (else solved too), then
+    /// balanced as [`Self::Balanced`] with the centre errors solved at every 8th centre
+    /// and linear between (checked the same way). With a lens the nodes are solved by the
+    /// exact iteration. Its error against the exact mapping is in docs/warp-accuracy.md.
     Sparse,
 }
 

@@ -27,19 +27,25 @@
 //! silently wrong point. The table records the solves as `MeshStats::iterations` (band
 //! evaluations or lookups; an interpolated point counts none).
 //!
-//! The balancing is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s, with the cell
-//! centres of each cell row computed the same way (nodes every 4th centre, cubics
-//! between): half the mean bilinear error at the centres of a vertex's cells.
+//! The balancing is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s: half the mean
+//! bilinear error at the centres of a vertex's cells. The centre *error* (exact − the
+//! mean of the cell's corners: the mapping's curvature over one cell) varies along a row
+//! more slowly than the source, so it is solved at every [`CENTRE_STEP`]th centre and
+//! the last, and linear between, unless the second difference of the node errors at
+//! either end of a segment exceeds [`CENTRE_TOLERANCE`] (the linear fill errs by |Δ²|/8):
+//! then the segment's centres are solved.
 //!
 //! Measured against the exact mapping in docs/warp-accuracy.md (within 1/16 px on every
-//! case, the lens included).
+//! case, the lens included). Cells above 512 px are solved point by point, and a node
+//! pitch (four cells) of 2 f_x or more gets the fast mesh: grids of a few vertices.
 //!
 //! | quantity | format | range | resolution |
 //! |---|---|---|---|
 //! | node and point coordinates | [`Px`](crate::camera::Px) raw (I16F16) in i32 | ±32768 px | 2⁻¹⁶ px |
-//! | weighted sums Σ w v | i64, ×128 | \|·\| < 2³⁸ (\|w\| sum ≤ 152, \|v\| < 2³¹) | — |
-//! | fourth differences Δ⁴ | i64, Px raw | \|·\| < 2³⁵ | 2⁻¹⁶ px |
-//! | centre errors | Px raw in i32, clamped to ±2²⁸ (±4096 px) | | 2⁻¹⁶ px |
+//! | weighted sums Σ w d | i32, ×128 | \|·\| < 194 · 2²³ < 2³¹ | — |
+//! | fourth differences Δ⁴ | i32, Px raw | \|·\| < 16 · 2²³ | 2⁻¹⁶ px |
+//! | centre errors | Px raw in i32, clamped to ±2²⁸ (±4096 px); linear only within ±2²⁴ | | 2⁻¹⁶ px |
+//! | cubic differences d (x less the output step) | i32 | \|·\| < 2²³ (else solved) | 2⁻¹⁶ px |
 
 use crate::camera::{Camera, PX_FRAC};
 
@@ -545,7 +551,7 @@ fn centre_errors(
     let mut c = 0u16;
     let mut i = 0usize;
     loop {
-        let p = if i == last && i % CENTRE_STEP != 0 {
+        let p = if i == last && !i.is_multiple_of(CENTRE_STEP) {
             solver.point(i as u16, y, hint)
         } else {
             let p = solver.node(c, y);
