@@ -314,58 +314,29 @@ fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
 /// exact mesh above; "vertex" is the fast vertices against the reference's balanced ones.
 #[test]
 fn fast_mesh_against_the_exact_mapping() {
-    let pixels = mesh_test_pixels();
-    let mut worst = 0.0f64;
-    for case in cases().iter().filter(|c| c.distortion == [0.0; 2]) {
-        for t0 in [0.1, 0.2337] {
-            let f = frame(case, t0);
-            let (total, _, vertex) = mesh_error(&f, 16, MeshFit::Fast, &pixels);
-            println!(
-                "fast {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}",
-                case.name,
-                total.max,
-                total.rms(),
-                vertex.max,
-                total.n
-            );
-            assert!(total.n > 100_000, "{}: {}", case.name, total.n);
-            worst = worst.max(total.max);
-        }
-    }
-    println!("fast mesh worst: {worst:.5} px");
-    assert!(worst < 1.0 / 16.0, "{worst}");
+    // Pinhole cases only: with a lens the fast fit builds the exact balanced mesh.
+    assert!(fit_against_the_exact_mapping(MeshFit::Fast, false) < 1.0 / 16.0);
 }
 
 /// The sparse path (`MeshFit::Sparse`: every 4th point of a row solved on the knots, or
-/// exactly with a lens, cubics between, balanced) against the same exact mapping and
-/// pixels, every case including the lens; "vertex" is against the reference's balanced
-/// vertices.
+/// exactly with a lens, checked cubics between, balanced), every case including the
+/// lens.
 #[test]
 fn sparse_mesh_against_the_exact_mapping() {
+    assert!(fit_against_the_exact_mapping(MeshFit::Sparse, true) < 1.0 / 16.0);
+}
+
+/// The worst total error of `fit` over the cases (the lens case too with `lens`), both
+/// instants, each case's line printed.
+fn fit_against_the_exact_mapping(fit: MeshFit, lens: bool) -> f64 {
     let pixels = mesh_test_pixels();
     let mut worst = 0.0f64;
-    for case in cases() {
+    for case in cases().iter().filter(|c| lens || c.distortion == [0.0; 2]) {
         for t0 in [0.1, 0.2337] {
-            let f = frame(&case, t0);
-            let (total, _, vertex) = mesh_error(&f, 16, MeshFit::Sparse, &pixels);
-            let (_, grid_v) = f.core_mesh(16, MeshFit::Sparse);
-            let solved = {
-                let warp = FrameWarp::new(
-                    &f.cam,
-                    Instant::from_secs_f64(f.t0),
-                    core_quat(&f.qv),
-                    &f.core_tl,
-                );
-                let grid = MeshGrid::covering(&f.cam, 16).unwrap();
-                let mut v = vec![Vertex::default(); grid.len()];
-                let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
-                let st =
-                    mesh::build_mesh_fit(&warp, grid, MeshFit::Sparse, &mut v, &mut s).unwrap();
-                let _ = grid_v;
-                st.iterations
-            };
+            let f = frame(case, t0);
+            let (total, _, vertex) = mesh_error(&f, 16, fit, &pixels);
             println!(
-                "sparse {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}, effort {solved}",
+                "{fit:?} {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}",
                 case.name,
                 total.max,
                 total.rms(),
@@ -376,8 +347,8 @@ fn sparse_mesh_against_the_exact_mapping() {
             worst = worst.max(total.max);
         }
     }
-    println!("sparse mesh worst: {worst:.5} px");
-    assert!(worst < 1.0 / 16.0, "{worst}");
+    println!("{fit:?} mesh worst: {worst:.5} px");
+    worst
 }
 
 #[test]

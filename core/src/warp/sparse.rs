@@ -710,10 +710,8 @@ fn balance_rows(
 mod tests {
     use super::*;
     use crate::camera::CameraConfig;
-    use crate::math::{Quat, Vec3, Q30};
-    use crate::time::Instant;
-    use crate::timeline::{TimeMap, Timeline};
-    use crate::warp::{mesh, MeshFit};
+    use crate::warp::test_support::{build_fit as build, spinning};
+    use crate::warp::MeshFit;
 
     fn camera(w: u32, h: u32, f: f64, distortion: [f64; 2]) -> Camera {
         let mut c =
@@ -721,30 +719,6 @@ mod tests {
         c.readout_time = 0.02;
         c.distortion = distortion;
         Camera::new(&c).unwrap()
-    }
-
-    /// A 2 kHz timeline of a 10 rad/s rotation about (1, −0.7, 0.4).
-    fn spinning() -> Timeline<128> {
-        let mut tl = Timeline::new(TimeMap::default());
-        let n = (1.0f64 + 0.49 + 0.16).sqrt();
-        for k in 0..100 {
-            let t = 0.09 + k as f64 * 0.0005;
-            let h = 10.0 * t / 2.0 / n;
-            let q = Quat::exp(Vec3::<Q30>::from_f64([h, -0.7 * h, 0.4 * h]));
-            tl.push(Instant::from_secs_f64(t), q).unwrap();
-        }
-        tl
-    }
-
-    fn build(cam: &Camera, tl: &Timeline<128>, fit: MeshFit) -> (Vec<Vertex>, MeshStats) {
-        let t = Instant::from_secs_f64(0.1);
-        let qv = tl.orientation_at(Instant::from_secs_f64(0.11)).unwrap();
-        let warp = FrameWarp::new(cam, t, qv, tl);
-        let grid = MeshGrid::covering(cam, 16).unwrap();
-        let mut v = vec![Vertex::default(); grid.len()];
-        let mut s = vec![[0i32; 2]; 2 * grid.cols as usize];
-        let stats = mesh::build_mesh_fit(&warp, grid, fit, &mut v, &mut s).unwrap();
-        (v, stats)
     }
 
     #[test]
