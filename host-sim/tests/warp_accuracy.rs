@@ -239,7 +239,9 @@ fn mesh_error(
     let ex_mesh = analysis::exact_mesh(&exact, &g).unwrap();
     let ex_vals: Vec<[f64; 2]> = match fit {
         MeshFit::Exact => ex_mesh.iter().map(|p| p.src).collect(),
-        MeshFit::Balanced | MeshFit::Fast => analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap(),
+        MeshFit::Balanced | MeshFit::Fast | MeshFit::Sparse => {
+            analysis::balanced_mesh(&exact, &g, &ex_mesh).unwrap()
+        }
     };
     let mut quant = ErrorStats::default();
     for (k, (c, e)) in core_vals.iter().zip(&ex_vals).enumerate() {
@@ -312,14 +314,29 @@ fn mesh_16px_is_within_a_sixteenth_of_a_pixel_at_10_rad_s() {
 /// exact mesh above; "vertex" is the fast vertices against the reference's balanced ones.
 #[test]
 fn fast_mesh_against_the_exact_mapping() {
+    // Pinhole cases only: with a lens the fast fit builds the exact balanced mesh.
+    assert!(fit_against_the_exact_mapping(MeshFit::Fast, false) < 1.0 / 16.0);
+}
+
+/// The sparse path (`MeshFit::Sparse`: every 4th point of a row solved on the knots, or
+/// exactly with a lens, checked cubics between, balanced), every case including the
+/// lens.
+#[test]
+fn sparse_mesh_against_the_exact_mapping() {
+    assert!(fit_against_the_exact_mapping(MeshFit::Sparse, true) < 1.0 / 16.0);
+}
+
+/// The worst total error of `fit` over the cases (the lens case too with `lens`), both
+/// instants, each case's line printed.
+fn fit_against_the_exact_mapping(fit: MeshFit, lens: bool) -> f64 {
     let pixels = mesh_test_pixels();
     let mut worst = 0.0f64;
-    for case in cases().iter().filter(|c| c.distortion == [0.0; 2]) {
+    for case in cases().iter().filter(|c| lens || c.distortion == [0.0; 2]) {
         for t0 in [0.1, 0.2337] {
             let f = frame(case, t0);
-            let (total, _, vertex) = mesh_error(&f, 16, MeshFit::Fast, &pixels);
+            let (total, _, vertex) = mesh_error(&f, 16, fit, &pixels);
             println!(
-                "fast {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}",
+                "{fit:?} {:<32} t0={t0}: total max {:.5} rms {:.5} px, vertex vs reference balanced max {:.5}, n={}",
                 case.name,
                 total.max,
                 total.rms(),
@@ -330,8 +347,8 @@ fn fast_mesh_against_the_exact_mapping() {
             worst = worst.max(total.max);
         }
     }
-    println!("fast mesh worst: {worst:.5} px");
-    assert!(worst < 1.0 / 16.0, "{worst}");
+    println!("{fit:?} mesh worst: {worst:.5} px");
+    worst
 }
 
 #[test]
@@ -356,7 +373,16 @@ fn mesh_16px_every_pixel_of_one_frame() {
 
 #[test]
 fn core_strips_match_the_reference_strips() {
-    let case = &cases()[3];
+    for case in [&cases()[3], &cases()[4]] {
+        for on_knots in [false, true] {
+            strips_against_the_reference(case, on_knots);
+        }
+    }
+}
+
+/// The core's 32 strips (row times by the iteration, or on the knots with the rotations
+/// interpolated between them) against the reference's held strips.
+fn strips_against_the_reference(case: &Case, on_knots: bool) {
     let f = frame(case, 0.1);
     let warp = FrameWarp::new(
         &f.cam,
@@ -364,7 +390,14 @@ fn core_strips_match_the_reference_strips() {
         core_quat(&f.qv),
         &f.core_tl,
     );
-    let strips = StripTable::<32>::build(&warp).unwrap();
+    let strips = if on_knots {
+        let knots =
+            gyrowarp_core::warp::Knots::<{ gyrowarp_core::warp::DEFAULT_KNOTS }>::new(&warp)
+                .unwrap();
+        StripTable::<32>::build_on_knots(&warp, &knots).unwrap()
+    } else {
+        StripTable::<32>::build(&warp).unwrap()
+    };
     let exact = f.exact();
     let refs = analysis::Strips::build(&exact, 32, analysis::StripMode::Held).unwrap();
     let mut e = ErrorStats::default();
@@ -377,7 +410,10 @@ fn core_strips_match_the_reference_strips() {
         let r = refs.source(&f.ref_cam, p[0], p[1]).unwrap();
         e.add_points(c, r, p);
     }
-    println!("core strips vs reference strips: max {:.6} px", e.max);
+    println!(
+        "core strips (on knots: {on_knots}) vs reference strips, {}: max {:.6} px",
+        case.name, e.max
+    );
     assert!(e.n > 1000);
     assert!(e.max < 2e-3, "{e:?}");
 }
