@@ -142,7 +142,8 @@ def main():
       "Bell et al. smoother (zero lookahead, 10 % crop per side). A frame (`frame_total`) "
       "is the smoother step, the orientation knots (`knots`: up to 65 knots, here one "
       "per timeline entry of the 2 kHz timeline inside the frame's lookup span), 32 strips "
-      "on the knots and the 16-px fast mesh (`MeshFit::Fast`, docs/warp-accuracy.md); "
+      "on the knots and the 16-px sparse mesh (`MeshFit::Sparse`: every 4th vertex of a row "
+      "solved on the knots, checked cubics between, docs/warp-accuracy.md); the fast mesh, "
       "the exact strips and the exact and balanced meshes are measured for comparison.")
     p("")
     p("<!-- summary:begin -->")
@@ -164,12 +165,12 @@ def main():
     mh = mean(m4, "mahony")
     p(f"- Cortex-M4F Mahony update: {mh:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
       + ("met" if mh <= M4F_MAHONY_MAX else f"{mh / M4F_MAHONY_MAX:.1f}× over"))
-    warp = sum(mean(m4, r) for r in ("knots", "strips_32", "mesh_16px_fast"))
-    p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px fast mesh, 1280 × 720, the "
+    warp = sum(mean(m4, r) for r in ("knots", "strips_32", "mesh_16px_sparse"))
+    p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px sparse mesh, 1280 × 720, the "
       f"issue's budget): {warp:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
       + ("met" if warp <= M4F_FRAME_MAX else f"{warp / M4F_FRAME_MAX:.0f}× over"))
     fr = mean(m4, "frame_total")
-    p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px fast mesh): "
+    p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px sparse mesh): "
       f"{fr:,.0f} instructions.")
     for core_name, peer in (("mahony", "ahrs_mahony_f32"), ("madgwick", "ahrs_madgwick_f32")):
         c, q = mean(m0, core_name), mean(m0, peer)
