@@ -134,12 +134,11 @@ impl BiasKf {
     fn gain_terms(&self, h: [i32; 3], w: i64) -> ([i32; 3], i64) {
         // g = p h: Q30 · Q30 → Q30; each product < 2^61. |g| ≤ ‖p‖·|h| stays below 2 for a
         // valid p and a unit row; the clamp keeps it an i32 whatever the state.
-        let g: [i32; 3] = core::array::from_fn(|i| {
-            let s = mul_i32(self.p[i][0], h[0])
-                + mul_i32(self.p[i][1], h[1])
-                + mul_i32(self.p[i][2], h[2]);
-            ((s + (1 << 29)) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32
-        });
+        let mut g = [0i32; 3];
+        for (gi, row) in g.iter_mut().zip(&self.p) {
+            let s = mul_i32(row[0], h[0]) + mul_i32(row[1], h[1]) + mul_i32(row[2], h[2]);
+            *gi = ((s + (1 << 29)) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        }
         let hg = mul_i32(g[0], h[0]) + mul_i32(g[1], h[1]) + mul_i32(g[2], h[2]);
         (g, ((hg + (1 << 29)) >> 30).saturating_add(w))
     }
@@ -159,16 +158,17 @@ impl BiasKf {
         };
         let m = recip_q30(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
-        let k: [i32; 3] = core::array::from_fn(|i| {
-            let q = mul_i32_u32(g[i], m as u32); // m ≤ 2^31: |q| < 2^62
+        let mut k = [0i32; 3];
+        for (ki, &gi) in k.iter_mut().zip(&g) {
+            let q = mul_i32_u32(gi, m as u32); // m ≤ 2^31: |q| < 2^62
             let q = if shift >= 63 {
                 0
             } else {
                 (q + (1 << (shift - 1))) >> shift
             };
             // Gains of unit rows are below 1; ±2 bounds any state.
-            q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32
-        });
+            *ki = q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32;
+        }
         if r != 0 {
             for i in 0..3 {
                 self.b[i] = self.b[i].saturating_add(mul_q30(r, k[i] as i64));

@@ -50,7 +50,7 @@ impl Butterworth {
 
     /// Takes the raw input `x`, returns the output with [`GUARD`] more fraction bits
     /// (0 < b₀ ≤ 1/4, 0 < α ≤ 2).
-    #[inline]
+    #[inline(always)]
     pub fn step(&mut self, x: i32, b0: Coef, alpha: Coef) -> i64 {
         // Bounds, which make every operation below exact (no saturation needed): the
         // guarded inputs are below 2^51; the filter is stable with a peak gain of 1.043

@@ -76,13 +76,18 @@ pub fn quantise(x: f64, frac: u32) -> i64 {
 /// A positive coefficient as a 31-bit mantissa and a binary exponent: m / 2^e, with m in
 /// [2³⁰, 2³¹) (block floating point: full relative precision however small it is, and a
 /// product with a 64-bit state is one 64 × 32-bit multiplication).
+///
+/// It also keeps the 64-bit host's form of the same value, M / 2⁶⁴ with M = m·2^(64−e)
+/// (< 2⁶³ for 32 ≤ e ≤ 64; 0 otherwise), formed once here instead of per product.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Coef {
     /// Mantissa.
-    pub m: i32,
+    m: i32,
     /// Exponent: the value is m / 2^e.
-    pub e: u32,
+    e: u32,
+    /// m·2^(64−e) when 32 ≤ e ≤ 64, else 0 ([`Coef::scale_wide`]).
+    wide: i64,
 }
 
 impl Coef {
@@ -90,7 +95,7 @@ impl Coef {
     /// reaches 2³⁰ (exact in f64), then rounded.
     pub fn from_f64(x: f64) -> Self {
         if x.is_nan() || x <= 0.0 {
-            return Self { m: 0, e: 32 };
+            return Self::new(0, 32);
         }
         let mut y = x;
         let mut e = 0u32;
@@ -103,7 +108,27 @@ impl Coef {
             m >>= 1;
             e = e.saturating_sub(1);
         }
-        Self { m: m as i32, e }
+        Self::new(m as i32, e)
+    }
+
+    /// The coefficient m / 2^e (0 ≤ m < 2³¹) with its wide form.
+    const fn new(m: i32, e: u32) -> Self {
+        let wide = if m > 0 && 32 <= e && e <= 64 {
+            (m as i64) << (64 - e)
+        } else {
+            0
+        };
+        Self { m, e, wide }
+    }
+
+    /// The mantissa m.
+    pub const fn mantissa(self) -> i32 {
+        self.m
+    }
+
+    /// The exponent e (the value is m / 2^e).
+    pub const fn exponent(self) -> u32 {
+        self.e
     }
 
     /// The value (exact).
@@ -111,11 +136,54 @@ impl Coef {
         self.m as f64 / (1u64 << self.e) as f64
     }
 
-    /// round(a · m / 2^e) for |a| < 2⁶²: a split 64 × 32-bit product when e ≥ 32 (the
-    /// bits of a·m below 2³² are dropped before the final rounding: an error below
-    /// 2^(32−e) of one unit), a 128-bit one otherwise.
-    #[inline]
+    /// round(a · m / 2^e) for |a| < 2⁶² (ties up; e = 32: ⌊a · m / 2³²⌋, e = 0: a · m
+    /// saturated).
+    ///
+    /// Two forms of one value: on a 64-bit host one 64 × 64 → 128-bit multiply (a single
+    /// instruction there), on a 32-bit target [`Coef::scale_split`] (two 32 × 32-bit
+    /// products). A test checks that they agree bit for bit.
+    #[inline(always)]
     pub fn scale(self, a: i64) -> i64 {
+        #[cfg(target_pointer_width = "64")]
+        {
+            self.scale_wide(a)
+        }
+        #[cfg(not(target_pointer_width = "64"))]
+        {
+            self.scale_split(a)
+        }
+    }
+
+    /// [`Coef::scale`] by one 128-bit product. With p = a·m the split form computes
+    /// ⌊p/2³²⌋ for e = 32 and ⌊(⌊p/2³²⌋ + 2^(s−1))/2^s⌋ = ⌊(p + 2^(e−1))/2^e⌋ for
+    /// s = e − 32 > 0 (the floor of a floor by a whole divisor is the floor of the
+    /// quotient). For 32 ≤ e ≤ 64 (every coefficient in (2⁻³⁴, 2)) both are the high half
+    /// of a·M + c with M = m·2^(64−e) and c = 0 (e = 32) or 2⁶³ (e > 32): one multiply and
+    /// one add with carry. Other exponents take the split form.
+    #[inline(always)]
+    pub fn scale_wide(self, a: i64) -> i64 {
+        if self.wide != 0 {
+            let c = ((self.e != 32) as i128) << 63;
+            ((a as i128 * self.wide as i128 + c) >> 64) as i64
+        } else {
+            self.scale_other(a)
+        }
+    }
+
+    /// The split form out of line: the exponents it serves here (the pass-through
+    /// filter's α = 2, coefficients below 2⁻³⁴) are rare, and inlined its set-up would be
+    /// hoisted into every caller.
+    #[cold]
+    #[inline(never)]
+    fn scale_other(self, a: i64) -> i64 {
+        self.scale_split(a)
+    }
+
+    /// [`Coef::scale`] as a split 64 × 32-bit product when e ≥ 32 (the bits of a·m below
+    /// 2³² are dropped before the final rounding, which leaves it exact: see
+    /// [`Coef::scale_wide`]), a 128-bit one otherwise.
+    #[inline(always)]
+    pub fn scale_split(self, a: i64) -> i64 {
         let m = self.m as i64;
         if self.e >= 32 {
             // a = hi·2^32 + lo: |hi| < 2^30 and 0 ≤ lo < 2^32, and 0 ≤ m < 2^31, so both
@@ -207,6 +275,29 @@ mod tests {
     }
 
     #[test]
+    fn the_wide_product_is_the_split_one() {
+        // Coefficients across every exponent the sample path meets (and both sides of
+        // the wide form's range), states up to the filter's bound 2^55 and beyond.
+        let coefs = [
+            1e-12, 3e-11, 1e-9, 2.5e-6, 1.2e-4, 0.0123, 0.25, 0.49, 0.9999, 1.0, 1.5, 2.0, 3.0,
+        ];
+        let mut states = vec![0i64, 1, -1, 12_345, -987_654_321, (1 << 55) - 7, -(1 << 55)];
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..2000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            states.push((x as i64) >> (2 + (x % 40)));
+        }
+        for &c in &coefs {
+            let k = Coef::from_f64(c);
+            for &a in &states {
+                assert_eq!(k.scale_wide(a), k.scale_split(a), "{c} · {a}");
+            }
+        }
+    }
+
+    #[test]
     fn butterworth_coefficients_match_the_bilinear_design() {
         let dt = 0.0035;
         let (b0, alpha) = butterworth(3.0, dt);
@@ -215,7 +306,7 @@ mod tests {
         let a1 = 2.0 * (k * k - 1.0) * norm;
         assert!((b0.to_f64() / (k * k * norm) - 1.0).abs() < 1e-9);
         assert!((alpha.to_f64() / (a1 + 2.0) - 1.0).abs() < 1e-9);
-        assert!((1 << 30..1 << 31).contains(&(b0.m as i64)));
+        assert!((1 << 30..1 << 31).contains(&(b0.mantissa() as i64)));
         // The product: exact to rounding for a big state.
         let a = -(3i64 << 50) + 987_654_321;
         let want = (a as f64 * b0.to_f64()).round();

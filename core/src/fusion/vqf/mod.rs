@@ -375,8 +375,7 @@ impl VqfState {
         let first = !self.bias_started;
         self.bias_started = true;
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
-        let rb: [i32; 2] =
-            core::array::from_fn(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
+        let rb = [0, 1].map(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
         for i in 0..6 {
             let x = r[i / 3][i % 3];
             if first {
@@ -400,9 +399,10 @@ impl VqfState {
             }
         } else if let (true, Some(wc)) = (flags.motion_bias, corr_rate) {
             for i in 0..2 {
-                let h: [i32; 3] = core::array::from_fn(|j| {
-                    sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD))
-                });
+                let mut h = [0i32; 3];
+                for (j, hj) in h.iter_mut().enumerate() {
+                    *hj = sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD));
+                }
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
             }
@@ -439,7 +439,13 @@ impl VqfState {
             let q_g = self.q_a.conj().mul(q_pred);
             let a_i = q_g.rotate(a).to_bits();
             let lp = match self.acc_lp.as_mut() {
-                Some(f) => core::array::from_fn(|i| f[i].step(a_i[i], c.acc_b0, c.acc_alpha)),
+                Some(f) => {
+                    let mut y = [0i64; 3];
+                    for i in 0..3 {
+                        y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
+                    }
+                    y
+                }
                 None => {
                     self.acc_lp = Some(a_i.map(Butterworth::steady));
                     a_i.map(|v| (v as i64) << GUARD)
