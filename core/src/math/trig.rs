@@ -85,6 +85,43 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
     (base + z).clamp(-PI_Q30 + 1, PI_Q30)
 }
 
+/// [`atan2_q30`] bit for bit, with CORDIC steps that do not branch.
+///
+/// Each step of the plain loop branches on the sign of y, which follows the data: a
+/// pipelined host mispredicts it about half the time (32 steps, two calls per 9D VQF
+/// update). Here the direction is a mask t = (y − 1) >> 63 — 0 for y > 0 (the plain
+/// loop's `if` branch), −1 for y ≤ 0; |y| < 2³⁶ cannot overflow — applied to each
+/// increment as the conditional negation (v ⊕ t) − t, which is v for t = 0 and −v for
+/// t = −1. The same additions in the same order, so the same result.
+pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
+    if x == 0 && y == 0 {
+        return 0;
+    }
+    // The reduction and the block-floating-point shift of `atan2_q30`.
+    let (mut xs, mut ys, base) = if x >= 0 {
+        (x as i64, y as i64, 0)
+    } else if y >= 0 {
+        (y as i64, -(x as i64), HALF_PI_Q30)
+    } else {
+        (-(y as i64), x as i64, -HALF_PI_Q30)
+    };
+    let m = xs.unsigned_abs().max(ys.unsigned_abs());
+    let up = 32 - (63 - m.leading_zeros() as i32);
+    xs <<= up;
+    ys <<= up;
+    let mut z: i64 = 0;
+    let mut i = 0;
+    while i < 32 {
+        let (dx, dy) = (ys >> i, xs >> i);
+        let t = (ys - 1) >> 63;
+        xs += (dx ^ t) - t;
+        ys -= (dy ^ t) - t;
+        z += (ATAN_TABLE[i] ^ t) - t;
+        i += 1;
+    }
+    (base + z).clamp(-PI_Q30 + 1, PI_Q30)
+}
+
 /// π in Q30 rad (rounded).
 pub const PI_Q30: i64 = 3_373_259_426;
 
@@ -97,6 +134,33 @@ mod tests {
         for (i, &a) in ATAN_TABLE.iter().enumerate() {
             let want = (2f64.powi(-(i as i32))).atan() * (1u64 << 30) as f64;
             assert!((a as f64 - want).abs() <= 0.5, "entry {i}");
+        }
+    }
+
+    #[test]
+    fn the_branchless_atan2_is_the_plain_one() {
+        let mut v = 0x9e37_79b9_7f4a_7c15u64;
+        let mut cases = vec![(0, 0), (0, 5), (5, 0), (-5, 0), (0, -5), (1, 1), (-1, -1)];
+        cases.extend([
+            (i32::MAX, i32::MIN),
+            (i32::MIN, i32::MIN),
+            (i32::MIN, 0),
+            (7, i32::MAX),
+        ]);
+        for _ in 0..20_000 {
+            v ^= v << 13;
+            v ^= v >> 7;
+            v ^= v << 17;
+            let (a, b) = ((v >> 32) as i32, v as i32);
+            let k = (v % 31) as u32;
+            cases.push((a >> k, b >> (30 - k.min(30))));
+        }
+        for (y, x) in cases {
+            assert_eq!(
+                atan2_q30_branchless(y, x),
+                atan2_q30(y, x),
+                "atan2({y}, {x})"
+            );
         }
     }
 

@@ -9,7 +9,7 @@
 //! stays consistent for `new_time` of rotation becomes the new reference.
 
 use crate::math::q::sat32;
-use crate::math::trig::atan2_q30;
+use crate::math::trig::atan2_q30_branchless as atan2_q30;
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
 use super::butterworth::round_i128;
@@ -63,20 +63,39 @@ pub struct Heading {
     disturbed: bool,
 }
 
+/// a wrapped to (−π, π]. Every angle here is a sum or difference of two wrapped ones,
+/// within (−2π, 2π]: one add or subtract of 2π, and the remainder (a division) only for
+/// anything beyond.
 fn wrap(a: i64) -> i64 {
     let two_pi = 2 * PI_Q30;
-    let mut a = a % two_pi;
+    let a = if a.unsigned_abs() < two_pi as u64 {
+        a
+    } else {
+        a % two_pi
+    };
     if a > PI_Q30 {
-        a -= two_pi;
+        a - two_pi
     } else if a <= -PI_Q30 {
-        a += two_pi;
+        a + two_pi
+    } else {
+        a
     }
-    a
+}
+
+/// round(d · k / 2³⁰) of an i128 difference and a Q30 gain 0 ≤ k ≤ 2³⁰ (saturated): in
+/// i64 when |d| < 2³² (the product is below 2⁶²: every low-pass step of a sane state),
+/// the i128 form for anything larger — the same value either way.
+fn mul_gain(d: i128, k: i64) -> i64 {
+    if d.unsigned_abs() < 1 << 32 && (0..=1 << 30).contains(&k) {
+        (d as i64 * k + (1 << 29)) >> 30
+    } else {
+        round_i128(d * k as i128, 30)
+    }
 }
 
 /// x + k (t − x), k in Q30 in [0, 1].
 fn lp(x: i64, t: i64, k: i64) -> i64 {
-    x.saturating_add(round_i128((t as i128 - x as i128) * k as i128, 30))
+    x.saturating_add(mul_gain(t as i128 - x as i128, k))
 }
 
 fn close(a: [i64; 2], b: [i64; 2], c: &HeadingCoeffs) -> bool {
@@ -162,10 +181,17 @@ impl Heading {
         }
         if !self.disturbed || self.reject_n > c.n_max_reject {
             self.n = self.n.saturating_add(1);
-            let inv_n = ((1i64 << 30) + (self.n as i64 / 2)) / self.n as i64;
-            let k = c.k_mag.max(inv_n);
+            let n = self.n as i64;
+            // k = max(k_mag, ⌊(2³⁰ + ⌊n/2⌋)/n⌋). The quotient is at most 2³⁰/n + ½, which
+            // falls with n: once n(k_mag − ½) ≥ 2³⁰ it can no longer exceed k_mag, and
+            // the division (one per sample otherwise) is skipped for good.
+            let k = if n.saturating_mul(c.k_mag.saturating_mul(2).saturating_sub(1)) >= 1 << 31 {
+                c.k_mag
+            } else {
+                c.k_mag.max(((1i64 << 30) + n / 2) / n)
+            };
             let e = wrap(target - self.delta);
-            self.delta = wrap(self.delta + round_i128(e as i128 * k as i128, 30));
+            self.delta = wrap(self.delta + mul_gain(e as i128, k));
         }
     }
 }

@@ -370,6 +370,7 @@ impl VqfCorrection {
 impl VqfState {
     /// The bias update of one sample: low-passes of R(q₆) and R(q₆)b̂, prediction, then
     /// the rest rows or the motion rows.
+    #[inline(never)]
     fn update_bias(&mut self, flags: &Flags, q6: Quat, corr_rate: Option<[i64; 3]>, c: &VqfCoeffs) {
         let r = q6.to_mat3().to_bits();
         let first = !self.bias_started;
