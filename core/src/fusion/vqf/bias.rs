@@ -67,6 +67,24 @@ pub fn recip_q30(t: u64) -> u64 {
     x
 }
 
+/// round(a · h / 2^30) = ⌊(a·h + 2²⁹)/2³⁰⌋ for |a| < 2⁶¹ and an i32 `h`: exactly
+/// [`mul_q30`] there (its fast path, where nothing saturates), without the checks. On a
+/// 64-bit host one 128-bit product; elsewhere the split form of [`mul_q30`].
+#[inline(always)]
+fn mul_q30_in_range(a: i64, h: i32) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    {
+        ((a as i128 * h as i128 + (1 << 29)) >> 30) as i64
+    }
+    #[cfg(not(target_pointer_width = "64"))]
+    {
+        // a = hi·2^30 + lo with |hi| < 2^31: |hi·h| ≤ 2^62, 0 ≤ lo·h + 2^29 < 2^62.
+        let hi = (a >> 30) as i32;
+        let lo = (a & ((1 << 30) - 1)) as i32;
+        mul_i32(hi, h) + ((mul_i32(lo, h) + (1 << 29)) >> 30)
+    }
+}
+
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -101,9 +119,18 @@ impl BiasKf {
 
     /// hᵀ b̂ in Q45 for a Q30 row `h`.
     pub fn project(&self, h: [i32; 3]) -> i64 {
-        (0..3).fold(0i64, |acc, i| {
-            acc.saturating_add(mul_q30(self.b[i], h[i] as i64))
-        })
+        // |b̂_i| < 2^59 (always, but for a corrupted state: the clip is 2^40): each term is
+        // below 2^59·2^31/2^30 = 2^60 and their sum below 2^62, so the saturating sum of
+        // the general form is three plain adds — the same value.
+        if self.b.iter().all(|b| b.unsigned_abs() < 1 << 59) {
+            mul_q30_in_range(self.b[0], h[0])
+                + mul_q30_in_range(self.b[1], h[1])
+                + mul_q30_in_range(self.b[2], h[2])
+        } else {
+            (0..3).fold(0i64, |acc, i| {
+                acc.saturating_add(mul_q30(self.b[i], h[i] as i64))
+            })
+        }
     }
 
     /// The measurement of axis `i` alone (h = e_i): the general update with the products
@@ -170,8 +197,15 @@ impl BiasKf {
             *ki = q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32;
         }
         if r != 0 {
+            // The innovation is far below 2^61 unless a measurement saturated.
+            let fits = r.unsigned_abs() < 1 << 61;
             for i in 0..3 {
-                self.b[i] = self.b[i].saturating_add(mul_q30(r, k[i] as i64));
+                let d = if fits {
+                    mul_q30_in_range(r, k[i])
+                } else {
+                    mul_q30(r, k[i] as i64)
+                };
+                self.b[i] = self.b[i].saturating_add(d);
             }
         }
         for i in 0..3 {
@@ -254,6 +288,16 @@ mod tests {
         ] {
             let want = ((a as i128 * b as i128) as f64 / 2f64.powi(30)).round() as i64;
             assert!((mul_q30(a, b) - want).abs() <= 1);
+        }
+        // The unchecked form is the checked one wherever it is used (|a| < 2^61).
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..10_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let a = (x as i64) >> (3 + x % 50);
+            let h = (x >> 17) as i32 >> (x % 13);
+            assert_eq!(mul_q30_in_range(a, h), mul_q30(a, h as i64), "{a} · {h}");
         }
     }
 }
