@@ -119,10 +119,12 @@ impl BiasKf {
 
     /// hᵀ b̂ in Q45 for a Q30 row `h`.
     pub fn project(&self, h: [i32; 3]) -> i64 {
-        // |b̂_i| < 2^59 (always, but for a corrupted state: the clip is 2^40): each term is
+        // |b̂_i| < 2^59 (their bitwise or below that power of two; always, but for a
+        // corrupted state: the clip is 2^40): each term is
         // below 2^59·2^31/2^30 = 2^60 and their sum below 2^62, so the saturating sum of
         // the general form is three plain adds — the same value.
-        if self.b.iter().all(|b| b.unsigned_abs() < 1 << 59) {
+        let [b0, b1, b2] = self.b.map(i64::unsigned_abs);
+        if (b0 | b1 | b2) < 1 << 59 {
             mul_q30_in_range(self.b[0], h[0])
                 + mul_q30_in_range(self.b[1], h[1])
                 + mul_q30_in_range(self.b[2], h[2])

@@ -88,6 +88,8 @@ pub struct Coef {
     e: u32,
     /// m·2^(64−e) when 32 ≤ e ≤ 64, else 0 ([`Coef::scale_wide`]).
     wide: i64,
+    /// The rounding term of the wide form: 2⁶³ (e > 32), 0 (e = 32: the split form's floor).
+    round: u64,
 }
 
 impl Coef {
@@ -118,7 +120,8 @@ impl Coef {
         } else {
             0
         };
-        Self { m, e, wide }
+        let round = if e == 32 { 0 } else { 1 << 63 };
+        Self { m, e, wide, round }
     }
 
     /// The mantissa m.
@@ -163,10 +166,9 @@ impl Coef {
     #[inline(always)]
     pub fn scale_wide(self, a: i64) -> i64 {
         if self.wide != 0 {
-            let c = ((self.e != 32) as i128) << 63;
-            ((a as i128 * self.wide as i128 + c) >> 64) as i64
+            ((a as i128 * self.wide as i128 + self.round as i128) >> 64) as i64
         } else {
-            self.scale_other(a)
+            Self::scale_other(self.m, self.e, a)
         }
     }
 
@@ -175,8 +177,15 @@ impl Coef {
     /// hoisted into every caller.
     #[cold]
     #[inline(never)]
-    fn scale_other(self, a: i64) -> i64 {
-        self.scale_split(a)
+    fn scale_other(m: i32, e: u32, a: i64) -> i64 {
+        // Scalars, not `self`: a by-reference argument would be copied out in every caller.
+        Self {
+            m,
+            e,
+            wide: 0,
+            round: 0,
+        }
+        .scale_split(a)
     }
 
     /// [`Coef::scale`] as a split 64 × 32-bit product when e ≥ 32 (the bits of a·m below

@@ -434,34 +434,10 @@ impl VqfState {
     /// Steps 2–5 of ALGORITHMS.md § VQF for one sample; returns the corrected q₆.
     fn step(&mut self, flags: &Flags, c: &VqfCoeffs, q_pred: Quat, s: &ImuSample) -> Quat {
         self.at_rest = self.rest.update(s.gyro, s.accel, &c.rest);
-        let mut q6 = q_pred;
-        let mut corr_rate = None;
-        if let Some(a) = s.accel {
-            let q_g = self.q_a.conj().mul(q_pred);
-            let a_i = q_g.rotate(a).to_bits();
-            let lp = match self.acc_lp.as_mut() {
-                Some(f) => {
-                    let mut y = [0i64; 3];
-                    for i in 0..3 {
-                        y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
-                    }
-                    y
-                }
-                None => {
-                    self.acc_lp = Some(a_i.map(Butterworth::steady));
-                    a_i.map(|v| (v as i64) << GUARD)
-                }
-            };
-            if let Some(n0) = normalize_raw(lp) {
-                let n = self.q_a.rotate(Vec3::<Q30>::from_bits(n0)).to_bits();
-                let qc = shortest_arc_to_up(n);
-                self.q_a = qc.mul(self.q_a);
-                q6 = qc.mul(q_pred);
-                // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
-                let th = qc.log().to_bits();
-                corr_rate = Some(th.map(|v| scale_q16(v, c.inv_dt)));
-            }
-        }
+        let (q6, corr_rate) = match s.accel {
+            Some(a) => self.incline(c, q_pred, a),
+            None => (q_pred, None),
+        };
         if flags.rest_bias || flags.motion_bias {
             self.update_bias(flags, q6, corr_rate, c);
         }
@@ -469,6 +445,38 @@ impl VqfState {
             self.heading.update(q6, m, s.gyro, &c.heading);
         }
         q6
+    }
+}
+
+impl VqfState {
+    /// Step 3 (inclination) with an accelerometer reading `a`: the corrected q₆ and the
+    /// correction rate ω_c (Q45 rad/s; `None` when the low-passed force is zero).
+    #[inline(never)]
+    fn incline(&mut self, c: &VqfCoeffs, q_pred: Quat, a: Vec3<Accel>) -> (Quat, Option<[i64; 3]>) {
+        let q_g = self.q_a.conj().mul(q_pred);
+        let a_i = q_g.rotate(a).to_bits();
+        let lp = match self.acc_lp.as_mut() {
+            Some(f) => {
+                let mut y = [0i64; 3];
+                for i in 0..3 {
+                    y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
+                }
+                y
+            }
+            None => {
+                self.acc_lp = Some(a_i.map(Butterworth::steady));
+                a_i.map(|v| (v as i64) << GUARD)
+            }
+        };
+        let Some(n0) = normalize_raw(lp) else {
+            return (q_pred, None);
+        };
+        let n = self.q_a.rotate(Vec3::<Q30>::from_bits(n0)).to_bits();
+        let qc = shortest_arc_to_up(n);
+        self.q_a = qc.mul(self.q_a);
+        // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
+        let th = qc.log().to_bits();
+        (qc.mul(q_pred), Some(th.map(|v| scale_q16(v, c.inv_dt))))
     }
 }
 
