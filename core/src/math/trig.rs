@@ -110,8 +110,10 @@ pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
     xs <<= up;
     ys <<= up;
     let mut z: i64 = 0;
+    // The last step adds ±atan(2⁻³¹) = ±0 to z and changes only x and y, which nothing
+    // reads afterwards: 31 steps give the same angle.
     let mut i = 0;
-    while i < 32 {
+    while i < 31 {
         let (dx, dy) = (ys >> i, xs >> i);
         let t = (ys - 1) >> 63;
         xs += (dx ^ t) - t;

@@ -370,7 +370,6 @@ impl VqfCorrection {
 impl VqfState {
     /// The bias update of one sample: low-passes of R(q₆) and R(q₆)b̂, prediction, then
     /// the rest rows or the motion rows.
-    #[inline(never)]
     fn update_bias(&mut self, flags: &Flags, q6: Quat, corr_rate: Option<[i64; 3]>, c: &VqfCoeffs) {
         let r = q6.to_mat3().to_bits();
         let first = !self.bias_started;
@@ -451,7 +450,6 @@ impl VqfState {
 impl VqfState {
     /// Step 3 (inclination) with an accelerometer reading `a`: the corrected q₆ and the
     /// correction rate ω_c (Q45 rad/s; `None` when the low-passed force is zero).
-    #[inline(never)]
     fn incline(&mut self, c: &VqfCoeffs, q_pred: Quat, a: Vec3<Accel>) -> (Quat, Option<[i64; 3]>) {
         let q_g = self.q_a.conj().mul(q_pred);
         let a_i = q_g.rotate(a).to_bits();
@@ -482,7 +480,15 @@ impl VqfState {
 
 /// round(v · x / 2^16) for an i32 `v` and 0 ≤ x < 2^63, saturating: x = x₁·2^32 + x₀,
 /// v·x / 2^16 = v·x₁·2^16 + v·x₀ / 2^16 — two 32 × 32-bit products instead of an i128 one.
+///
+/// Where nothing saturates (x < 2⁴⁷, which holds for any period above 2⁻¹⁵ s: |v·x| <
+/// 2⁷⁸, the result below 2⁶²) both partial products are one exact 128-bit product on a
+/// 64-bit host: v·x₁·2¹⁶ + ⌊(v·x₀ + 2¹⁵)/2¹⁶⌋ = ⌊(v·x + 2¹⁵)/2¹⁶⌋.
 fn scale_q16(v: i32, x: i64) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    if (0..1 << 47).contains(&x) {
+        return ((v as i128 * x as i128 + (1 << 15)) >> 16) as i64;
+    }
     let (x1, x0) = ((x >> 32) as u32, x as u32);
     let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16; // |v·x₀| < 2^63
     mul_i32_u32(v, x1)
