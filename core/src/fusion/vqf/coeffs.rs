@@ -86,9 +86,12 @@ pub struct Coef {
     m: i32,
     /// Exponent: the value is m / 2^e.
     e: u32,
-    /// m·2^(64−e) when 32 ≤ e ≤ 64, else 0 ([`Coef::scale_wide`]).
+    /// m·2^(64−e) when 32 ≤ e ≤ 64, else 0 ([`Coef::scale_wide`]). Only on 64-bit
+    /// hosts: a 32-bit target uses the split form and keeps its RAM.
+    #[cfg(target_pointer_width = "64")]
     wide: i64,
     /// The rounding term of the wide form: 2⁶³ (e > 32), 0 (e = 32: the split form's floor).
+    #[cfg(target_pointer_width = "64")]
     round: u64,
 }
 
@@ -115,13 +118,20 @@ impl Coef {
 
     /// The coefficient m / 2^e (0 ≤ m < 2³¹) with its wide form.
     const fn new(m: i32, e: u32) -> Self {
-        let wide = if m > 0 && 32 <= e && e <= 64 {
-            (m as i64) << (64 - e)
-        } else {
-            0
-        };
-        let round = if e == 32 { 0 } else { 1 << 63 };
-        Self { m, e, wide, round }
+        #[cfg(target_pointer_width = "64")]
+        {
+            let wide = if m > 0 && 32 <= e && e <= 64 {
+                (m as i64) << (64 - e)
+            } else {
+                0
+            };
+            let round = if e == 32 { 0 } else { 1 << 63 };
+            Self { m, e, wide, round }
+        }
+        #[cfg(not(target_pointer_width = "64"))]
+        {
+            Self { m, e }
+        }
     }
 
     /// The mantissa m.
@@ -163,6 +173,7 @@ impl Coef {
     /// quotient). For 32 ≤ e ≤ 64 (every coefficient in (2⁻³⁴, 2)) both are the high half
     /// of a·M + c with M = m·2^(64−e) and c = 0 (e = 32) or 2⁶³ (e > 32): one multiply and
     /// one add with carry. Other exponents take the split form.
+    #[cfg(target_pointer_width = "64")]
     #[inline(always)]
     pub fn scale_wide(self, a: i64) -> i64 {
         if self.wide != 0 {
@@ -175,17 +186,12 @@ impl Coef {
     /// The split form out of line: the exponents it serves here (the pass-through
     /// filter's α = 2, coefficients below 2⁻³⁴) are rare, and inlined its set-up would be
     /// hoisted into every caller.
+    #[cfg(target_pointer_width = "64")]
     #[cold]
     #[inline(never)]
     fn scale_other(m: i32, e: u32, a: i64) -> i64 {
         // Scalars, not `self`: a by-reference argument would be copied out in every caller.
-        Self {
-            m,
-            e,
-            wide: 0,
-            round: 0,
-        }
-        .scale_split(a)
+        Self::new(m, e).scale_split(a)
     }
 
     /// [`Coef::scale`] as a split 64 × 32-bit product when e ≥ 32 (the bits of a·m below
@@ -283,6 +289,7 @@ mod tests {
         }
     }
 
+    #[cfg(target_pointer_width = "64")]
     #[test]
     fn the_wide_product_is_the_split_one() {
         // Coefficients across every exponent the sample path meets (and both sides of

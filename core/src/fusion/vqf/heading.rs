@@ -9,6 +9,12 @@
 //! stays consistent for `new_time` of rotation becomes the new reference.
 
 use crate::math::q::sat32;
+// The same angle either way: branchless where a mispredicted branch costs more than the
+// few extra instructions (a pipelined 64-bit host), the plain loop on a Cortex-M (where
+// the 64-bit masks cost more instructions than the branches cycles).
+#[cfg(not(target_pointer_width = "64"))]
+use crate::math::trig::atan2_q30;
+#[cfg(target_pointer_width = "64")]
 use crate::math::trig::atan2_q30_branchless as atan2_q30;
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
