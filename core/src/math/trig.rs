@@ -44,15 +44,16 @@ const ATAN_TABLE: [i64; 32] = [
 /// π/2 in Q30 rad.
 pub const HALF_PI_Q30: i64 = 1_686_629_713;
 
-/// atan2(y, x) for raw values of any common format with |x|, |y| < 2³¹, as Q30 rad in
-/// (−π, π] (i64 because π exceeds the Q30 range). atan2(0, 0) = 0.
-pub fn atan2_q30(y: i32, x: i32) -> i64 {
+/// The CORDIC start of both atan2 forms: (x, y) reduced to the right half-plane and
+/// shifted, with the angle of the reduction; `None` for (0, 0).
+#[inline(always)]
+fn cordic_start(y: i32, x: i32) -> Option<(i64, i64, i64)> {
     if x == 0 && y == 0 {
-        return 0;
+        return None;
     }
     // Reduce to the right half-plane: rotating by ±π/2 keeps CORDIC in its domain
     // (it converges for |angle| ≤ 1.74 rad).
-    let (mut xs, mut ys, base) = if x >= 0 {
+    let (xs, ys, base) = if x >= 0 {
         (x as i64, y as i64, 0)
     } else if y >= 0 {
         (y as i64, -(x as i64), HALF_PI_Q30)
@@ -64,8 +65,15 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
     // 1.65·√2 < 2^1.3 the values stay below 2^35 — far from the i64 bounds.
     let m = xs.unsigned_abs().max(ys.unsigned_abs());
     let up = 32 - (63 - m.leading_zeros() as i32); // ≥ 1: m ≤ 2^31
-    xs <<= up;
-    ys <<= up;
+    Some((xs << up, ys << up, base))
+}
+
+/// atan2(y, x) for raw values of any common format with |x|, |y| < 2³¹, as Q30 rad in
+/// (−π, π] (i64 because π exceeds the Q30 range). atan2(0, 0) = 0.
+pub fn atan2_q30(y: i32, x: i32) -> i64 {
+    let Some((mut xs, mut ys, base)) = cordic_start(y, x) else {
+        return 0;
+    };
     let mut z: i64 = 0;
     let mut i = 0;
     while i < 32 {
@@ -94,21 +102,9 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
 /// increment as the conditional negation (v ⊕ t) − t, which is v for t = 0 and −v for
 /// t = −1. The same additions in the same order, so the same result.
 pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
-    if x == 0 && y == 0 {
+    let Some((mut xs, mut ys, base)) = cordic_start(y, x) else {
         return 0;
-    }
-    // The reduction and the block-floating-point shift of `atan2_q30`.
-    let (mut xs, mut ys, base) = if x >= 0 {
-        (x as i64, y as i64, 0)
-    } else if y >= 0 {
-        (y as i64, -(x as i64), HALF_PI_Q30)
-    } else {
-        (-(y as i64), x as i64, -HALF_PI_Q30)
     };
-    let m = xs.unsigned_abs().max(ys.unsigned_abs());
-    let up = 32 - (63 - m.leading_zeros() as i32);
-    xs <<= up;
-    ys <<= up;
     let mut z: i64 = 0;
     // The last step adds ±atan(2⁻³¹) = ±0 to z and changes only x and y, which nothing
     // reads afterwards: 31 steps give the same angle.
