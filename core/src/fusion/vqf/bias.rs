@@ -67,6 +67,24 @@ pub fn recip_q30(t: u64) -> u64 {
     x
 }
 
+/// round(a · h / 2^30) = ⌊(a·h + 2²⁹)/2³⁰⌋ for |a| < 2⁶¹ and an i32 `h`: exactly
+/// [`mul_q30`] there (its fast path, where nothing saturates), without the checks. On a
+/// 64-bit host one 128-bit product; elsewhere the split form of [`mul_q30`].
+#[inline(always)]
+fn mul_q30_in_range(a: i64, h: i32) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    {
+        ((a as i128 * h as i128 + (1 << 29)) >> 30) as i64
+    }
+    #[cfg(not(target_pointer_width = "64"))]
+    {
+        // a = hi·2^30 + lo with |hi| < 2^31: |hi·h| ≤ 2^62, 0 ≤ lo·h + 2^29 < 2^62.
+        let hi = (a >> 30) as i32;
+        let lo = (a & ((1 << 30) - 1)) as i32;
+        mul_i32(hi, h) + ((mul_i32(lo, h) + (1 << 29)) >> 30)
+    }
+}
+
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -101,9 +119,20 @@ impl BiasKf {
 
     /// hᵀ b̂ in Q45 for a Q30 row `h`.
     pub fn project(&self, h: [i32; 3]) -> i64 {
-        (0..3).fold(0i64, |acc, i| {
-            acc.saturating_add(mul_q30(self.b[i], h[i] as i64))
-        })
+        // |b̂_i| < 2^59 (their bitwise or below that power of two; always, but for a
+        // corrupted state: the clip is 2^40): each term is
+        // below 2^59·2^31/2^30 = 2^60 and their sum below 2^62, so the saturating sum of
+        // the general form is three plain adds — the same value.
+        let [b0, b1, b2] = self.b.map(i64::unsigned_abs);
+        if (b0 | b1 | b2) < 1 << 59 {
+            mul_q30_in_range(self.b[0], h[0])
+                + mul_q30_in_range(self.b[1], h[1])
+                + mul_q30_in_range(self.b[2], h[2])
+        } else {
+            (0..3).fold(0i64, |acc, i| {
+                acc.saturating_add(mul_q30(self.b[i], h[i] as i64))
+            })
+        }
     }
 
     /// The measurement of axis `i` alone (h = e_i): the general update with the products
@@ -134,12 +163,11 @@ impl BiasKf {
     fn gain_terms(&self, h: [i32; 3], w: i64) -> ([i32; 3], i64) {
         // g = p h: Q30 · Q30 → Q30; each product < 2^61. |g| ≤ ‖p‖·|h| stays below 2 for a
         // valid p and a unit row; the clamp keeps it an i32 whatever the state.
-        let g: [i32; 3] = core::array::from_fn(|i| {
-            let s = mul_i32(self.p[i][0], h[0])
-                + mul_i32(self.p[i][1], h[1])
-                + mul_i32(self.p[i][2], h[2]);
-            ((s + (1 << 29)) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32
-        });
+        let mut g = [0i32; 3];
+        for (gi, row) in g.iter_mut().zip(&self.p) {
+            let s = mul_i32(row[0], h[0]) + mul_i32(row[1], h[1]) + mul_i32(row[2], h[2]);
+            *gi = ((s + (1 << 29)) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
+        }
         let hg = mul_i32(g[0], h[0]) + mul_i32(g[1], h[1]) + mul_i32(g[2], h[2]);
         (g, ((hg + (1 << 29)) >> 30).saturating_add(w))
     }
@@ -159,19 +187,27 @@ impl BiasKf {
         };
         let m = recip_q30(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
-        let k: [i32; 3] = core::array::from_fn(|i| {
-            let q = mul_i32_u32(g[i], m as u32); // m ≤ 2^31: |q| < 2^62
+        let mut k = [0i32; 3];
+        for (ki, &gi) in k.iter_mut().zip(&g) {
+            let q = mul_i32_u32(gi, m as u32); // m ≤ 2^31: |q| < 2^62
             let q = if shift >= 63 {
                 0
             } else {
                 (q + (1 << (shift - 1))) >> shift
             };
             // Gains of unit rows are below 1; ±2 bounds any state.
-            q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32
-        });
+            *ki = q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32;
+        }
         if r != 0 {
+            // The innovation is far below 2^61 unless a measurement saturated.
+            let fits = r.unsigned_abs() < 1 << 61;
             for i in 0..3 {
-                self.b[i] = self.b[i].saturating_add(mul_q30(r, k[i] as i64));
+                let d = if fits {
+                    mul_q30_in_range(r, k[i])
+                } else {
+                    mul_q30(r, k[i] as i64)
+                };
+                self.b[i] = self.b[i].saturating_add(d);
             }
         }
         for i in 0..3 {
@@ -254,6 +290,16 @@ mod tests {
         ] {
             let want = ((a as i128 * b as i128) as f64 / 2f64.powi(30)).round() as i64;
             assert!((mul_q30(a, b) - want).abs() <= 1);
+        }
+        // The unchecked form is the checked one wherever it is used (|a| < 2^61).
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..10_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let a = (x as i64) >> (3 + x % 50);
+            let h = (x >> 17) as i32 >> (x % 13);
+            assert_eq!(mul_q30_in_range(a, h), mul_q30(a, h as i64), "{a} · {h}");
         }
     }
 }

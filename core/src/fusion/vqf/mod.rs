@@ -375,8 +375,7 @@ impl VqfState {
         let first = !self.bias_started;
         self.bias_started = true;
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
-        let rb: [i32; 2] =
-            core::array::from_fn(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
+        let rb = [0, 1].map(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
         for i in 0..6 {
             let x = r[i / 3][i % 3];
             if first {
@@ -400,9 +399,10 @@ impl VqfState {
             }
         } else if let (true, Some(wc)) = (flags.motion_bias, corr_rate) {
             for i in 0..2 {
-                let h: [i32; 3] = core::array::from_fn(|j| {
-                    sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD))
-                });
+                let mut h = [0i32; 3];
+                for (j, hj) in h.iter_mut().enumerate() {
+                    *hj = sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD));
+                }
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
             }
@@ -433,28 +433,10 @@ impl VqfState {
     /// Steps 2–5 of ALGORITHMS.md § VQF for one sample; returns the corrected q₆.
     fn step(&mut self, flags: &Flags, c: &VqfCoeffs, q_pred: Quat, s: &ImuSample) -> Quat {
         self.at_rest = self.rest.update(s.gyro, s.accel, &c.rest);
-        let mut q6 = q_pred;
-        let mut corr_rate = None;
-        if let Some(a) = s.accel {
-            let q_g = self.q_a.conj().mul(q_pred);
-            let a_i = q_g.rotate(a).to_bits();
-            let lp = match self.acc_lp.as_mut() {
-                Some(f) => core::array::from_fn(|i| f[i].step(a_i[i], c.acc_b0, c.acc_alpha)),
-                None => {
-                    self.acc_lp = Some(a_i.map(Butterworth::steady));
-                    a_i.map(|v| (v as i64) << GUARD)
-                }
-            };
-            if let Some(n0) = normalize_raw(lp) {
-                let n = self.q_a.rotate(Vec3::<Q30>::from_bits(n0)).to_bits();
-                let qc = shortest_arc_to_up(n);
-                self.q_a = qc.mul(self.q_a);
-                q6 = qc.mul(q_pred);
-                // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
-                let th = qc.log().to_bits();
-                corr_rate = Some(th.map(|v| scale_q16(v, c.inv_dt)));
-            }
-        }
+        let (q6, corr_rate) = match s.accel {
+            Some(a) => self.incline(c, q_pred, a),
+            None => (q_pred, None),
+        };
         if flags.rest_bias || flags.motion_bias {
             self.update_bias(flags, q6, corr_rate, c);
         }
@@ -465,9 +447,48 @@ impl VqfState {
     }
 }
 
+impl VqfState {
+    /// Step 3 (inclination) with an accelerometer reading `a`: the corrected q₆ and the
+    /// correction rate ω_c (Q45 rad/s; `None` when the low-passed force is zero).
+    fn incline(&mut self, c: &VqfCoeffs, q_pred: Quat, a: Vec3<Accel>) -> (Quat, Option<[i64; 3]>) {
+        let q_g = self.q_a.conj().mul(q_pred);
+        let a_i = q_g.rotate(a).to_bits();
+        let lp = match self.acc_lp.as_mut() {
+            Some(f) => {
+                let mut y = [0i64; 3];
+                for i in 0..3 {
+                    y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
+                }
+                y
+            }
+            None => {
+                self.acc_lp = Some(a_i.map(Butterworth::steady));
+                a_i.map(|v| (v as i64) << GUARD)
+            }
+        };
+        let Some(n0) = normalize_raw(lp) else {
+            return (q_pred, None);
+        };
+        let n = self.q_a.rotate(Vec3::<Q30>::from_bits(n0)).to_bits();
+        let qc = shortest_arc_to_up(n);
+        self.q_a = qc.mul(self.q_a);
+        // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
+        let th = qc.log().to_bits();
+        (qc.mul(q_pred), Some(th.map(|v| scale_q16(v, c.inv_dt))))
+    }
+}
+
 /// round(v · x / 2^16) for an i32 `v` and 0 ≤ x < 2^63, saturating: x = x₁·2^32 + x₀,
 /// v·x / 2^16 = v·x₁·2^16 + v·x₀ / 2^16 — two 32 × 32-bit products instead of an i128 one.
+///
+/// Where nothing saturates (x < 2⁴⁷, which holds for any period above 2⁻¹⁵ s: |v·x| <
+/// 2⁷⁸, the result below 2⁶²) both partial products are one exact 128-bit product on a
+/// 64-bit host: v·x₁·2¹⁶ + ⌊(v·x₀ + 2¹⁵)/2¹⁶⌋ = ⌊(v·x + 2¹⁵)/2¹⁶⌋.
 fn scale_q16(v: i32, x: i64) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    if (0..1 << 47).contains(&x) {
+        return ((v as i128 * x as i128 + (1 << 15)) >> 16) as i64;
+    }
     let (x1, x0) = ((x >> 32) as u32, x as u32);
     let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16; // |v·x₀| < 2^63
     mul_i32_u32(v, x1)
