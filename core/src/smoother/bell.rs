@@ -46,10 +46,14 @@ use crate::math::{Quat, Q30};
 use crate::time::Instant;
 use crate::warp::{FrameWarp, OrientationSource};
 
-use super::crop::{Crop, CropEval, CropParams};
+use super::crop::{Crop, CropParams, UNKNOWN};
 use super::horizon::HorizonLock;
 use super::velocity::physical_velocity;
 use super::{unit_fraction, CropStatus, SmootherError, ONE};
+
+/// Samples whose source rows the guarantee's search carries from one test to the next
+/// (the default crop has 80; samples beyond start from the edge's extrapolation).
+const NEAR_ROWS: usize = 128;
 
 /// The filter's parameters. Defaults are binary fractions (`docs/ALGORITHMS.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -228,18 +232,6 @@ impl Bell {
         }
     }
 
-    fn eval<O: OrientationSource + ?Sized>(
-        &self,
-        camera: &Camera,
-        t_frame: Instant,
-        v: Quat,
-        source: &O,
-        full: bool,
-    ) -> Result<CropEval, SmootherError> {
-        let warp = FrameWarp::new(camera, t_frame, v, source);
-        Ok(self.crop.evaluate(&warp, full)?)
-    }
-
     fn try_step<O: OrientationSource + ?Sized>(
         &mut self,
         camera: &Camera,
@@ -274,12 +266,14 @@ impl Bell {
         let (dv, protrusion, alpha) = if first {
             (Quat::IDENTITY, 0, ONE)
         } else {
-            let e = self.eval(camera, t_frame, v_prev.mul(dv_prev), source, true)?;
-            if e.protrusion == 0 {
+            // Only ω of the prediction is used: its test may stop once ω saturates.
+            let warp = FrameWarp::new(camera, t_frame, v_prev.mul(dv_prev), source);
+            let protrusion = self.crop.protrusion(&warp)?;
+            if protrusion == 0 {
                 let d = self.params.damping;
                 (Quat::IDENTITY.slerp(dv_prev, d), 0, d.to_bits())
             } else {
-                let w = e.protrusion.min(ONE);
+                let w = protrusion.min(ONE);
                 let mut pw = w;
                 for _ in 1..self.params.beta {
                     pw = mul_q30(pw, w);
@@ -288,11 +282,7 @@ impl Bell {
                     self.params.alpha_min.to_bits(),
                     self.params.alpha_max.to_bits(),
                 );
-                (
-                    dp.slerp(dv_prev, Q30::from_bits(alpha)),
-                    e.protrusion,
-                    alpha,
-                )
+                (dp.slerp(dv_prev, Q30::from_bits(alpha)), protrusion, alpha)
             }
         };
         let v = self.params.horizon.apply(v_prev.mul(dv));
@@ -327,11 +317,18 @@ impl Bell {
         p: Quat,
         source: &O,
     ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
-        let at_v = self.eval(camera, t_frame, v, source, false)?;
+        // The source rows of the last test per sample, the next test's starting rows
+        // (Crop::evaluate_near).
+        let mut rows = [UNKNOWN; NEAR_ROWS];
+        let at = |q: Quat, full: bool, rows: &mut [i32]| {
+            let warp = FrameWarp::new(camera, t_frame, q, source);
+            self.crop.evaluate_near(&warp, full, rows)
+        };
+        let at_v = at(v, false, &mut rows)?;
         if at_v.fits {
             return Ok((v, CropStatus::Inside, 0, 0));
         }
-        let at_p = self.eval(camera, t_frame, p, source, true)?;
+        let at_p = at(p, true, &mut rows)?;
         if !at_p.fits {
             return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
         }
@@ -340,19 +337,21 @@ impl Bell {
         // first, from the source row it had, and a full test runs only when it fits. Only
         // a full test ever accepts an f, so the accepted orientation is verified exactly
         // as before; the quick test only skips the rest of a test that fails anyway.
+        // Every test starts its samples from the rows of the last one (the orientations
+        // of successive halvings are ever closer).
         let mut last_failed = at_v.failed;
         let (mut lo, mut hi) = (0i32, ONE);
         for _ in 0..self.params.search_steps {
             let mid = lo + (hi - lo) / 2;
             let q = v.slerp(p, Q30::from_bits(mid));
-            let warp = FrameWarp::new(camera, t_frame, q, source);
             if let Some((i, row)) = last_failed {
+                let warp = FrameWarp::new(camera, t_frame, q, source);
                 if !self.crop.sample_fits(&warp, i, row)? {
                     lo = mid;
                     continue;
                 }
             }
-            let e = self.crop.evaluate(&warp, false)?;
+            let e = at(q, false, &mut rows)?;
             if e.fits {
                 hi = mid;
             } else {

@@ -24,7 +24,7 @@
 //! edge the row-time iteration starts from the previous sample's solution.
 
 use crate::camera::{Camera, PX_FRAC};
-use crate::math::q::round_shift;
+use crate::math::q::{round_shift, sat32};
 use crate::math::Q30;
 use crate::warp::{FrameWarp, OrientationSource, WarpError};
 
@@ -33,6 +33,8 @@ use super::{unit_fraction, SmootherError, ONE};
 
 /// The largest number of samples along one edge.
 pub const MAX_SAMPLES: u16 = 257;
+/// A starting row of [`Crop::evaluate_near`] that is not known (no earlier test).
+pub const UNKNOWN: i32 = i32::MIN;
 /// The largest crop margin per side, 0.45 in Q30 (rounded down).
 pub const MAX_MARGIN: i32 = 483_183_820;
 
@@ -183,7 +185,7 @@ impl Crop {
         warp: &FrameWarp<'_, O>,
         out: &mut [[i32; 2]],
     ) -> Result<CropEval, WarpError> {
-        self.run(warp, false, |i, p| {
+        self.run(warp, Stop::Never, &mut [], |i, p| {
             if let Some(o) = out.get_mut(i as usize) {
                 *o = p;
             }
@@ -198,7 +200,40 @@ impl Crop {
         warp: &FrameWarp<'_, O>,
         full: bool,
     ) -> Result<CropEval, WarpError> {
-        self.run(warp, !full, |_, _| {})
+        let stop = if full { Stop::Never } else { Stop::Misfit };
+        self.run(warp, stop, &mut [], |_, _| {})
+    }
+
+    /// [`Self::evaluate`] of an orientation near one tested before: `rows` holds the
+    /// source rows the samples were solved at then (sample i at `rows[i]`, for the
+    /// samples it has room for; [`UNKNOWN`] where there was none) and receives this
+    /// test's. Each sample's row-time
+    /// iteration starts at its old row moved by the shift its predecessor on the edge
+    /// just showed (the change of orientation moves neighbouring samples alike), which
+    /// is much closer than the edge's extrapolation when the orientations are close (the
+    /// guarantee's later halvings). The verdict is [`Self::evaluate`]'s: only the starting
+    /// rows differ, and the iteration stops at the same tolerance.
+    pub fn evaluate_near<O: OrientationSource + ?Sized>(
+        &self,
+        warp: &FrameWarp<'_, O>,
+        full: bool,
+        rows: &mut [i32],
+    ) -> Result<CropEval, WarpError> {
+        let stop = if full { Stop::Never } else { Stop::Misfit };
+        self.run(warp, stop, rows, |_, _| {})
+    }
+
+    /// The crop's protrusion ω (Q30): the largest over every sample, as
+    /// [`Self::evaluate`] with `full`, but the test stops at the first sample whose ω
+    /// saturates (two band widths beyond the inner region: nothing can be larger). Only
+    /// `protrusion` of the result is complete.
+    pub fn protrusion<O: OrientationSource + ?Sized>(
+        &self,
+        warp: &FrameWarp<'_, O>,
+    ) -> Result<i32, WarpError> {
+        Ok(self
+            .run(warp, Stop::Saturated, &mut [], |_, _| {})?
+            .protrusion)
     }
 
     /// Whether sample `i` alone fits under `warp`, its row-time iteration started at
@@ -216,50 +251,97 @@ impl Crop {
         let Some(([x, y], _)) = self.sample(i) else {
             return Ok(false);
         };
-        let s = warp.solve(x, y, guess)?;
-        Ok(s.in_range && s.converged && self.regions.judge(s.src).fits)
+        let (s, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, 0)?;
+        Ok(s.in_range && s.converged && self.regions.excess(s.src).fits)
     }
 
+    /// The boundary walk. Starting rows: along an edge, the linear extrapolation of the
+    /// last two samples' source rows (the samples are evenly spaced, so 2 s₁ − s₀), or
+    /// the last one moved by the output step when only one is known; with `rows`, the
+    /// sample's row of the last test moved by the shift of its predecessor (see
+    /// [`Self::evaluate_near`]). The secant slope carries along the edge
+    /// ([`FrameWarp::solve_ray_secant`]). ω is taken from the largest distance beyond
+    /// the inner region per axis ([`Regions::excess`]), one division per axis.
     fn run<O: OrientationSource + ?Sized>(
         &self,
         warp: &FrameWarp<'_, O>,
-        stop_early: bool,
+        stop: Stop,
+        rows: &mut [i32],
         mut each: impl FnMut(u16, [i32; 2]),
     ) -> Result<CropEval, WarpError> {
         let mut e = CropEval {
             fits: true,
             ..CropEval::default()
         };
-        let mut prev: Option<(i32, i32)> = None; // (output y, source y) of the last sample
+        let mut beyond = [0i64; 2];
+        // (output y, source y, the previous source y on this edge) of the last sample,
+        // its shift from the last test, and the secant slope.
+        let mut prev: Option<(i32, i32, Option<i32>)> = None;
+        let mut shift: Option<i64> = None;
+        let mut slope = 0i32;
         for i in 0..self.samples() {
             let Some(([x, y], new_edge)) = self.sample(i) else {
                 break;
             };
-            let guess = match prev {
-                Some((py, sy)) if !new_edge => {
-                    crate::math::q::sat32(sy as i64 + y as i64 - py as i64)
-                }
-                _ => y,
+            if new_edge {
+                prev = None;
+                shift = None;
+            }
+            let old = rows.get(i as usize).copied().filter(|&r| r != UNKNOWN);
+            let guess = match (old, shift, prev) {
+                (Some(r), Some(d), _) => sat32(r as i64 + d),
+                (_, _, Some((_, s1, Some(s0)))) => sat32(2 * s1 as i64 - s0 as i64),
+                (_, _, Some((py, s1, None))) => sat32(s1 as i64 + y as i64 - py as i64),
+                (Some(r), None, None) => r,
+                (None, _, None) => y,
             };
-            let s = warp.solve(x, y, guess)?;
-            prev = Some((y, s.src[1]));
+            let (s, c) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
+            slope = c;
+            let sy = s.src[1];
+            shift = old.map(|r| sy as i64 - r as i64);
+            if let Some(r) = rows.get_mut(i as usize) {
+                *r = sy;
+            }
+            prev = Some((y, sy, prev.map(|p| p.1)));
             each(i, s.src);
-            let j = self.regions.judge(s.src);
+            let j = self.regions.excess(s.src);
             e.samples += 1;
-            e.protrusion = e.protrusion.max(j.protrusion);
+            for (b, &v) in beyond.iter_mut().zip(&j.beyond) {
+                *b = (*b).max(v);
+            }
             e.overshoot = e.overshoot.max(j.overshoot);
             if !(j.fits && s.in_range && s.converged) {
                 e.fits = false;
                 if e.failed.is_none() {
-                    e.failed = Some((i, s.src[1]));
+                    e.failed = Some((i, sy));
                 }
-                if stop_early {
+                if stop == Stop::Misfit {
                     break;
                 }
             }
+            if stop == Stop::Saturated
+                && (self.regions.saturates(beyond[0], 0) || self.regions.saturates(beyond[1], 1))
+            {
+                break;
+            }
         }
+        e.protrusion = self
+            .regions
+            .protrusion_of(beyond[0], 0)
+            .max(self.regions.protrusion_of(beyond[1], 1));
         Ok(e)
     }
+}
+
+/// When the boundary walk may stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// Every sample.
+    Never,
+    /// At the first sample that does not fit.
+    Misfit,
+    /// At the first sample whose ω saturates.
+    Saturated,
 }
 
 #[cfg(test)]

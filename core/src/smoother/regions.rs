@@ -73,34 +73,74 @@ impl Regions {
 
     /// Judges a source point ([`Px`](crate::camera::Px) raw).
     pub fn judge(&self, p: [i32; 2]) -> PointEval {
-        let mut protrusion = 0i64;
+        let e = self.excess(p);
+        PointEval {
+            protrusion: self
+                .protrusion_of(e.beyond[0], 0)
+                .max(self.protrusion_of(e.beyond[1], 1)),
+            overshoot: e.overshoot,
+            fits: e.fits,
+        }
+    }
+
+    /// A source point's distances beyond the inner region per axis, its overshoot and
+    /// whether it fits: [`Self::judge`] without the division of ω. ω is non-decreasing in
+    /// the distance, so the largest ω of many points is [`Self::protrusion_of`] the
+    /// largest distance per axis — one division per axis instead of one per point.
+    pub fn excess(&self, p: [i32; 2]) -> Excess {
+        let mut e = Excess {
+            beyond: [0; 2],
+            overshoot: 0,
+            fits: true,
+        };
         let mut overshoot = 0i64;
-        let mut fits = true;
+        let g = self.guard as i64;
         for (axis, &pv) in p.iter().enumerate() {
             let v = pv as i64;
             let (lo, hi) = (self.frame[2 * axis] as i64, self.frame[2 * axis + 1] as i64);
             let (ilo, ihi) = (self.inner[2 * axis] as i64, self.inner[2 * axis + 1] as i64);
-            let out = (ilo - v).max(v - ihi).max(0);
-            // Anything beyond 2 band widths reads as 2: then out < 2 b < 2^30 and the
-            // shifted numerator < 2^60.
-            // Inside the inner region (out = 0) ω is 0 without the 64-bit division.
-            if out > 0 {
-                let b = self.band[axis] as i64;
-                let w = ((out.min(2 * b) << 30) + b / 2) / b;
-                protrusion = protrusion.max(w);
-            }
+            // |v| < 2^31 and the edges are i32: every difference is below 2^32.
+            e.beyond[axis] = (ilo - v).max(v - ihi).max(0);
             overshoot = overshoot.max((lo - v).max(v - hi));
-            let g = self.guard as i64;
             if v < lo + g || v > hi - g {
-                fits = false;
+                e.fits = false;
             }
         }
-        PointEval {
-            protrusion: protrusion.min(i32::MAX as i64) as i32,
-            overshoot: sat32(overshoot.max(0)),
-            fits,
-        }
+        e.overshoot = sat32(overshoot.max(0));
+        e
     }
+
+    /// ω (Q30) of a distance `beyond` the inner region along `axis` (0: x, 1: y), Px raw:
+    /// beyond / b rounded, 0 inside, saturated to 2 − 2⁻³⁰ from two band widths on.
+    pub fn protrusion_of(&self, beyond: i64, axis: usize) -> i32 {
+        if beyond <= 0 {
+            // Inside the inner region ω is 0 without the 64-bit division.
+            return 0;
+        }
+        let b = self.band.get(axis).copied().unwrap_or(1).max(1) as i64;
+        // Anything beyond 2 band widths reads as 2: then the distance is below 2 b < 2^30
+        // and the shifted numerator below 2^60.
+        let w = ((beyond.min(2 * b) << 30) + b / 2) / b;
+        w.min(i32::MAX as i64) as i32
+    }
+
+    /// Whether a distance `beyond` along `axis` already saturates ω (two band widths).
+    pub fn saturates(&self, beyond: i64, axis: usize) -> bool {
+        let b = self.band.get(axis).copied().unwrap_or(1).max(1) as i64;
+        beyond >= 2 * b
+    }
+}
+
+/// A source point against the regions, before ω's division ([`Regions::excess`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Excess {
+    /// Distance beyond the inner region per axis [x, y], Px raw (0 inside).
+    pub beyond: [i64; 2],
+    /// Distance beyond the frame edge, Px raw (0 inside).
+    pub overshoot: i32,
+    /// Inside the frame shrunk by the guard distance.
+    pub fits: bool,
 }
 
 #[cfg(test)]

@@ -129,4 +129,104 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
             y_row = src[1];
         }
     }
+
+    /// [`Self::solve_ray`] by the secant method on h(y) = g(y) − y: the same fixed point
+    /// y = g(y), the same stopping rule (a step of at most [`TOLERANCE`], or a row time
+    /// that the clamp holds still) and the same result g(y) at the last row, in fewer
+    /// steps. The plain iteration's error falls by the contraction c = g′ per step
+    /// (c ≈ 0.2 at 8 rad/s of pitch: seven steps from a guess 5 px off); the secant
+    /// step
+    ///
+    /// ```text
+    /// y ← y + h(y) / (1 − c),   c = (g(y) − g(y′)) / (y − y′)   (the last two rows)
+    /// ```
+    ///
+    /// removes the linear part of the error, so two or three steps reach the tolerance.
+    /// `slope` is an estimate of c for the first step (Q16, e.g. the previous boundary
+    /// sample's; 0: a plain first step); it is returned updated for the next point. A
+    /// slope estimate outside |c| ≤ 15/16 (no contraction, or a row-time clamp between
+    /// the two rows) falls back to the plain step y ← g(y), so where the plain iteration
+    /// does not converge this one reports it the same way after [`MAX_ITERATIONS`].
+    ///
+    /// | quantity | format | range |
+    /// |---|---|---|
+    /// | rows y, g(y), h | [`Px`] raw (I16F16) | i32; h and the row steps capped at ±2¹⁴ px for the product |
+    /// | c, `slope` | Q16 in i32 | \|c\| ≤ 15/16 |
+    ///
+    /// [`Px`]: crate::camera::Px
+    pub fn solve_ray_secant(
+        &self,
+        ray: Vec3<Q30>,
+        y_guess: i32,
+        slope: i32,
+    ) -> Result<(SolvedPoint, i32), WarpError> {
+        // |c| ≤ 15/16 in Q16, and the cap on the rows in the product (2^30 raw = 2^14 px).
+        const C_MAX: i64 = 15 << (PX_FRAC - 4);
+        const CAP: i64 = 1 << 30;
+        let mut c = (slope as i64).clamp(-C_MAX, C_MAX);
+        let mut y_row = y_guess;
+        let mut last: Option<(i64, i64)> = None; // (y, h) of the previous step
+        let mut it = 0u8;
+        loop {
+            let t = self.camera.row_time(self.t_frame, y_row);
+            let (src, in_range) = self.project(self.relative_rotation(t)?, ray);
+            it += 1;
+            let (y, h) = (y_row as i64, src[1] as i64 - y_row as i64);
+            let converged = h.unsigned_abs() <= TOLERANCE as u64
+                || same_row_time(self.camera, self.t_frame, t, y_row, src[1]);
+            if converged || it >= MAX_ITERATIONS {
+                return Ok((
+                    SolvedPoint {
+                        src,
+                        row_time: t,
+                        in_range,
+                        converged,
+                        iterations: it,
+                    },
+                    c as i32,
+                ));
+            }
+            // The slope of g from the last two rows: c = 1 + Δh/Δy, kept when |c| ≤ 15/16
+            // (16 |Δy + Δh| ≤ 15 |Δy|, no division for the test).
+            if let Some((y0, h0)) = last {
+                let (dy, dh) = (y - y0, h - h0);
+                let dg = dy + dh;
+                c = if dy != 0 && dy.abs() < CAP && 16 * dg.abs() <= 15 * dy.abs() {
+                    // |dg| < |dy| < 2^30: the shifted numerator is below 2^46.
+                    (dg << PX_FRAC) / dy
+                } else {
+                    0
+                };
+            }
+            last = Some((y, h));
+            // y + h/(1 − c): 1 − c ≥ 1/16 (Q16 ≥ 2^12) and |h| < 2^30 here, so the step is
+            // below 2^34 raw and saturates into i32.
+            let next = if c != 0 && h.abs() < CAP {
+                y + (h << PX_FRAC) / ((1 << PX_FRAC) - c)
+            } else {
+                y + h
+            };
+            y_row = crate::math::q::sat32(next);
+        }
+    }
+}
+
+/// Whether rows `a` (row time `t_a`) and `b` have the same row time: decided without the
+/// division of [`Camera::row_time`] when both clamp to the same row (equal) or when the
+/// clamped rows are at least two nanoseconds' worth of readout apart (different: the
+/// time is readout · rows / (H · 2¹⁶), rounded toward zero, so a difference of two
+/// units moves it by at least one); otherwise by comparing the row times themselves.
+fn same_row_time(camera: &Camera, t_frame: Instant, t_a: Instant, a: i32, b: i32) -> bool {
+    let h = camera.height() as i64;
+    let m = (crate::camera::ROW_TIME_MARGIN as i64) << PX_FRAC;
+    let clamp = |y: i32| (y as i64).clamp(-m, ((h - 1) << PX_FRAC) + m);
+    let d = (clamp(a) - clamp(b)).abs();
+    if d == 0 {
+        return true;
+    }
+    // readout < 2^30 ns, d < 2^31: the product is below 2^61.
+    if camera.readout_time().nanos().saturating_mul(d) >= 2 * (h << PX_FRAC) {
+        return false;
+    }
+    camera.row_time(t_frame, b) == t_a
 }
