@@ -166,6 +166,10 @@ pub struct Bell {
     crop: Crop,
     params: BellParams,
     state: Option<State>,
+    /// The source rows of the crop samples in the last test (px raw, [`UNKNOWN`] before
+    /// any): where the next test's row-time iterations start ([`Crop::evaluate_near`]).
+    /// Only a starting point: no verdict depends on it beyond the solver's tolerance.
+    rows: [i32; NEAR_ROWS],
 }
 
 impl Bell {
@@ -176,6 +180,7 @@ impl Bell {
             crop: Crop::new(camera, &params.crop)?,
             params: *params,
             state: None,
+            rows: [UNKNOWN; NEAR_ROWS],
         })
     }
 
@@ -197,6 +202,7 @@ impl Bell {
     /// Forgets everything: the next frame starts on the physical orientation.
     pub fn reset(&mut self) {
         self.state = None;
+        self.rows = [UNKNOWN; NEAR_ROWS];
     }
 
     /// The instant of the middle row (H − 1)/2 of the frame starting at `t_frame`.
@@ -266,9 +272,11 @@ impl Bell {
         let (dv, protrusion, alpha) = if first {
             (Quat::IDENTITY, 0, ONE)
         } else {
-            // Only ω of the prediction is used: its test may stop once ω saturates.
+            // Only ω of the prediction is used: its test may stop once ω saturates. Its
+            // samples start from the last test's rows (the last frame's), and the
+            // guarantee's first test from these.
             let warp = FrameWarp::new(camera, t_frame, v_prev.mul(dv_prev), source);
-            let protrusion = self.crop.protrusion(&warp)?;
+            let protrusion = self.crop.protrusion_near(&warp, &mut self.rows)?;
             if protrusion == 0 {
                 let d = self.params.damping;
                 (Quat::IDENTITY.slerp(dv_prev, d), 0, d.to_bits())
@@ -286,7 +294,10 @@ impl Bell {
             }
         };
         let v = self.params.horizon.apply(v_prev.mul(dv));
-        let (v, status, pull, overshoot) = self.guarantee(camera, t_frame, v, p, source)?;
+        let mut rows = self.rows;
+        let (v, status, pull, overshoot) =
+            self.guarantee_near(camera, t_frame, v, p, source, &mut rows)?;
+        self.rows = rows;
         let applied = v_prev.conj().mul(v);
         self.state = Some(State {
             v,
@@ -317,18 +328,31 @@ impl Bell {
         p: Quat,
         source: &O,
     ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
-        // The source rows of the last test per sample, the next test's starting rows
-        // (Crop::evaluate_near).
         let mut rows = [UNKNOWN; NEAR_ROWS];
+        self.guarantee_near(camera, t_frame, v, p, source, &mut rows)
+    }
+
+    /// [`Self::guarantee`] with the source rows of a test of a nearby orientation in
+    /// `rows` (see [`Crop::evaluate_near`]): every test starts from the rows of the last
+    /// one, and `rows` receives them.
+    fn guarantee_near<O: OrientationSource + ?Sized>(
+        &self,
+        camera: &Camera,
+        t_frame: Instant,
+        v: Quat,
+        p: Quat,
+        source: &O,
+        rows: &mut [i32],
+    ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
         let at = |q: Quat, full: bool, rows: &mut [i32]| {
             let warp = FrameWarp::new(camera, t_frame, q, source);
             self.crop.evaluate_near(&warp, full, rows)
         };
-        let at_v = at(v, false, &mut rows)?;
+        let at_v = at(v, false, rows)?;
         if at_v.fits {
             return Ok((v, CropStatus::Inside, 0, 0));
         }
-        let at_p = at(p, true, &mut rows)?;
+        let at_p = at(p, true, rows)?;
         if !at_p.fits {
             return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
         }
@@ -351,7 +375,7 @@ impl Bell {
                     continue;
                 }
             }
-            let e = at(q, false, &mut rows)?;
+            let e = at(q, false, rows)?;
             if e.fits {
                 hi = mid;
             } else {

@@ -236,6 +236,16 @@ impl Crop {
             .protrusion)
     }
 
+    /// [`Self::protrusion`] starting from (and updating) the rows of an earlier test, as
+    /// [`Self::evaluate_near`].
+    pub fn protrusion_near<O: OrientationSource + ?Sized>(
+        &self,
+        warp: &FrameWarp<'_, O>,
+        rows: &mut [i32],
+    ) -> Result<i32, WarpError> {
+        Ok(self.run(warp, Stop::Saturated, rows, |_, _| {})?.protrusion)
+    }
+
     /// Whether sample `i` alone fits under `warp`, its row-time iteration started at
     /// source row `guess` (Px raw); false for a sample index beyond [`Self::samples`].
     /// A quick rejection before a full [`Self::evaluate`]: `false` here means the crop
@@ -277,7 +287,8 @@ impl Crop {
         // (output y, source y, the previous source y on this edge) of the last sample,
         // its shift from the last test, and the secant slope.
         let mut prev: Option<(i32, i32, Option<i32>)> = None;
-        let mut shift: Option<i64> = None;
+        // The shifts of the last two samples on this edge from the last test.
+        let mut shift: (Option<i64>, Option<i64>) = (None, None);
         let mut slope = 0i32;
         for i in 0..self.samples() {
             let Some(([x, y], new_edge)) = self.sample(i) else {
@@ -285,20 +296,24 @@ impl Crop {
             };
             if new_edge {
                 prev = None;
-                shift = None;
+                shift = (None, None);
             }
             let old = rows.get(i as usize).copied().filter(|&r| r != UNKNOWN);
             let guess = match (old, shift, prev) {
-                (Some(r), Some(d), _) => sat32(r as i64 + d),
+                (Some(r), (Some(d1), Some(d0)), _) => sat32(r as i64 + 2 * d1 - d0),
+                (Some(r), (Some(d), None), _) => sat32(r as i64 + d),
                 (_, _, Some((_, s1, Some(s0)))) => sat32(2 * s1 as i64 - s0 as i64),
                 (_, _, Some((py, s1, None))) => sat32(s1 as i64 + y as i64 - py as i64),
-                (Some(r), None, None) => r,
+                (Some(r), (None, _), None) => r,
                 (None, _, None) => y,
             };
             let (s, c) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
             slope = c;
             let sy = s.src[1];
-            shift = old.map(|r| sy as i64 - r as i64);
+            shift = match old {
+                Some(r) => (Some(sy as i64 - r as i64), shift.0),
+                None => (None, None),
+            };
             if let Some(r) = rows.get_mut(i as usize) {
                 *r = sy;
             }
