@@ -53,7 +53,7 @@ use super::{unit_fraction, CropStatus, SmootherError, ONE};
 
 /// Samples whose source rows the guarantee's search carries from one test to the next
 /// (the default crop has 80; samples beyond start from the edge's extrapolation).
-const NEAR_ROWS: usize = 128;
+pub(crate) const NEAR_ROWS: usize = 128;
 
 /// The filter's parameters. Defaults are binary fractions (`docs/ALGORITHMS.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,7 +296,7 @@ impl Bell {
         let v = self.params.horizon.apply(v_prev.mul(dv));
         let mut rows = self.rows;
         let (v, status, pull, overshoot) =
-            self.guarantee_near(camera, t_frame, v, p, source, &mut rows)?;
+            self.guarantee(camera, t_frame, v, p, source, &mut rows)?;
         self.rows = rows;
         let applied = v_prev.conj().mul(v);
         self.state = Some(State {
@@ -319,23 +319,10 @@ impl Bell {
     }
 
     /// The crop guarantee: `v` if its crop fits, else the nearest orientation along
-    /// slerp(v, p) that fits, else `p` (infeasible).
+    /// slerp(v, p) that fits, else `p` (infeasible). `rows` holds the source rows of a
+    /// test of a nearby orientation (see [`Crop::evaluate_near`]; [`UNKNOWN`] where
+    /// none): every test starts from the rows of the last one, and `rows` receives them.
     pub(crate) fn guarantee<O: OrientationSource + ?Sized>(
-        &self,
-        camera: &Camera,
-        t_frame: Instant,
-        v: Quat,
-        p: Quat,
-        source: &O,
-    ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
-        let mut rows = [UNKNOWN; NEAR_ROWS];
-        self.guarantee_near(camera, t_frame, v, p, source, &mut rows)
-    }
-
-    /// [`Self::guarantee`] with the source rows of a test of a nearby orientation in
-    /// `rows` (see [`Crop::evaluate_near`]): every test starts from the rows of the last
-    /// one, and `rows` receives them.
-    fn guarantee_near<O: OrientationSource + ?Sized>(
         &self,
         camera: &Camera,
         t_frame: Instant,

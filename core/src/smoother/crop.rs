@@ -158,8 +158,13 @@ impl Crop {
     /// Output pixel of sample `i` (Px raw) and whether it starts a new edge.
     pub fn sample(&self, i: u16) -> Option<([i32; 2], bool)> {
         let [x0, x1, y0, y1] = self.rect.map(|v| v as i64);
-        let lerp =
-            |a: i64, b: i64, k: u16, n: u16| (a + (b - a) * k as i64 / (n as i64 - 1)) as i32;
+        // a + ⌊(b − a) k / (n − 1)⌋ with 32-bit divisions only: b − a = q (n − 1) + r, so
+        // the floor is q k + ⌊r k / (n − 1)⌋ (0 ≤ b − a < 2^31, r k < 2^16).
+        let lerp = |a: i64, b: i64, k: u16, n: u16| {
+            let (d, n1, k) = ((b - a).max(0) as u32, (n as u32).max(2) - 1, k as u32);
+            let (q, r) = (d / n1, d % n1);
+            (a + q as i64 * k as i64 + (r * k / n1) as i64) as i32
+        };
         let (r, c) = (self.rows, self.columns);
         if i < r {
             Some(([x0 as i32, lerp(y0, y1, i, r)], i == 0))

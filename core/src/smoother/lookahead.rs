@@ -36,7 +36,8 @@ use crate::math::{Quat, Vec3, Q30};
 use crate::time::Instant;
 use crate::warp::OrientationSource;
 
-use super::bell::{Bell, BellParams, FrameOutput};
+use super::bell::{Bell, BellParams, FrameOutput, NEAR_ROWS};
+use super::crop::UNKNOWN;
 use super::SmootherError;
 
 /// A frame the lookahead has smoothed.
@@ -61,6 +62,9 @@ pub struct Lookahead<const N: usize> {
     /// The last orientation output (for the applied velocity).
     last_out: Option<Quat>,
     last: Option<Instant>,
+    /// The source rows of the crop samples in the last output's guarantee: where the next
+    /// one's row-time iterations start ([`super::Crop::evaluate_near`]).
+    rows: [i32; NEAR_ROWS],
 }
 
 /// C(2K, r) for r = 0 … 2K (K ≤ 32: the largest, C(64, 32), is below 2^61; the running
@@ -90,6 +94,7 @@ impl<const N: usize> Lookahead<N> {
             past: Deque::new(),
             last_out: None,
             last: None,
+            rows: [UNKNOWN; NEAR_ROWS],
         })
     }
 
@@ -193,7 +198,7 @@ impl<const N: usize> Lookahead<N> {
         let v = self.bell.params().horizon.apply(self.smooth(c.orientation));
         let output = self
             .bell
-            .guarantee(camera, now.t_frame, v, c.physical, source)
+            .guarantee(camera, now.t_frame, v, c.physical, source, &mut self.rows)
             .map(|(v, status, pull, overshoot)| {
                 let velocity = self.last_out.map_or(c.velocity, |l| l.conj().mul(v));
                 self.last_out = Some(v);

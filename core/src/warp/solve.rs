@@ -144,9 +144,10 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
     /// removes the linear part of the error, so two or three steps reach the tolerance.
     /// `slope` is an estimate of c for the first step (Q16, e.g. the previous boundary
     /// sample's; 0: a plain first step); it is returned updated for the next point. A
-    /// slope estimate outside |c| ≤ 15/16 (no contraction, or a row-time clamp between
-    /// the two rows) falls back to the plain step y ← g(y), so where the plain iteration
-    /// does not converge this one reports it the same way after [`MAX_ITERATIONS`].
+    /// slope estimate outside |c| ≤ 15/16 (a row-time clamp between the two rows) falls
+    /// back to the plain step y ← g(y); one above 1 (g does not contract, and y = g(y) may
+    /// have more than one solution) hands the point to [`Self::solve_ray`] from the same
+    /// guess. Where g contracts (|c| < 1: one solution) both find the same one.
     ///
     /// | quantity | format | range |
     /// |---|---|---|
@@ -191,6 +192,12 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
             if let Some((y0, h0)) = last {
                 let (dy, dh) = (y - y0, h - h0);
                 let dg = dy + dh;
+                if dg.abs() > dy.abs() && dy.abs() < CAP {
+                    // g does not contract here (the image moves faster than the readout
+                    // sweeps: y = g(y) may have several solutions): the plain iteration
+                    // from the same guess decides, as it would without the secant.
+                    return Ok((self.solve_ray(ray, y_guess)?, 0));
+                }
                 c = if dy != 0 && dy.abs() < CAP && 16 * dg.abs() <= 15 * dy.abs() {
                     // |dg| < |dy| < 2^30: the shifted numerator is below 2^46.
                     (dg << PX_FRAC) / dy
@@ -229,4 +236,71 @@ fn same_row_time(camera: &Camera, t_frame: Instant, t_a: Instant, a: i32, b: i32
         return false;
     }
     camera.row_time(t_frame, b) == t_a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+    use crate::timeline::TimelineError;
+    use crate::warp::FnSource;
+
+    /// A rotation at `rate` rad/s about an oblique axis (mostly pitch), zero at t = 1 s.
+    fn spin(rate: f64) -> impl Fn(Instant) -> Result<Quat, TimelineError> {
+        move |t: Instant| {
+            let h = 0.5 * rate * (t.as_secs_f64() - 1.0) / 1.29;
+            Ok(Quat::exp(Vec3::<Q30>::from_f64([h, -0.7 * h, 0.4 * h])))
+        }
+    }
+
+    #[test]
+    fn the_secant_finds_the_plain_iterations_point_in_fewer_steps() {
+        let mut c = CameraConfig::pinhole(1280, 720, 1000.0, 1000.0, 639.5, 359.5);
+        c.readout_time = 0.02;
+        c.distortion = [-0.05, 0.01];
+        let cam = Camera::new(&c).unwrap();
+        let t0 = Instant::from_secs_f64(0.99);
+        for rate in [0.0, 3.0, 10.0, -20.0] {
+            let src = FnSource(spin(rate));
+            let v = Quat::exp(Vec3::<Q30>::from_f64([0.01, -0.02, 0.005]));
+            let warp = FrameWarp::new(&cam, t0, v, &src);
+            let (mut plain, mut secant, mut slope) = (0u32, 0u32, 0i32);
+            for k in 0..40 {
+                let (x, y) = (((k % 8) * 180) << PX_FRAC, ((k / 8) * 170) << PX_FRAC);
+                let ray = warp.output_ray(x, y);
+                let a = warp.solve_ray(ray, y).unwrap();
+                let (b, c) = warp.solve_ray_secant(ray, y, slope).unwrap();
+                slope = c;
+                // At 20 rad/s (c ≈ 0.6 at the corners) the plain iteration needs more
+                // than its 16 steps at some points; the secant converges everywhere.
+                assert!(b.converged && b.iterations <= 6, "{rate} {k}: {b:?}");
+                if a.converged {
+                    // Both are within c/(1 − c) · tolerance of the fixed point.
+                    for i in 0..2 {
+                        assert!(
+                            (a.src[i] - b.src[i]).abs() <= TOLERANCE,
+                            "{rate} {k}: {a:?} {b:?}"
+                        );
+                    }
+                } else {
+                    assert_eq!(rate, -20.0);
+                }
+                plain += a.iterations as u32;
+                secant += b.iterations as u32;
+            }
+            assert!(secant <= plain, "{rate}: {secant} vs {plain}");
+            if rate.abs() >= 10.0 {
+                assert!(2 * secant < plain, "{rate}: {secant} vs {plain}");
+            }
+        }
+        // A global shutter: one row time, one step.
+        c.readout_time = 0.0;
+        let cam = Camera::new(&c).unwrap();
+        let src = FnSource(spin(10.0));
+        let warp = FrameWarp::new(&cam, t0, Quat::IDENTITY, &src);
+        let (p, _) = warp
+            .solve_ray_secant(warp.output_ray(0, 0), 300 << PX_FRAC, 1 << 15)
+            .unwrap();
+        assert!(p.converged && p.iterations == 1, "{p:?}");
+    }
 }
