@@ -343,32 +343,71 @@ impl Bell {
         if !at_p.fits {
             return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
         }
-        // Bisection on f. Each rejected f is usually rejected by the same sample as the
-        // last rejection (the crop pokes out at one corner or edge): that sample is tried
-        // first, from the source row it had, and a full test runs only when it fits. Only
-        // a full test ever accepts an f, so the accepted orientation is verified exactly
-        // as before; the quick test only skips the rest of a test that fails anyway.
-        // Every test starts its samples from the rows of the last one (the orientations
-        // of successive halvings are ever closer).
+        // The search for f on the bisection's grid f = j δ, δ = 2^−steps: the answer is the
+        // grid point hi whose crop fits while that of hi − δ does not (lo) — what the
+        // bisection of `search_steps` halvings returns whenever fitting is monotone along
+        // slerp(v, p), as it is for a rotation toward the physical camera. Instead of
+        // halving, each step tests the grid point just past the linear crossing of the
+        // crop's signed distance from fitting (CropEval::worst: > 0 at lo, ≤ 0 at hi),
+        //
+        //     j = ⌈n w_lo / (w_lo − w_hi)⌉, clamped to 1 … n − 1   (n = (hi − lo)/δ cells),
+        //
+        // which is nearly linear in f over a small rotation: typically the first point
+        // fits and the one below it does not, two tests where the bisection needs twelve.
+        // A step that leaves more than half the bracket, or a distance that is not known
+        // (a sample out of range or not converged), makes the next step a halving, so the
+        // search never takes more than about twice the bisection's steps. Each rejected f
+        // is usually rejected by the same sample as the last rejection (the crop pokes out
+        // at one corner or edge): that sample is tried first, from the source row it had,
+        // and a full test runs only when it fits. Only a full test ever accepts an f, so
+        // the accepted orientation is verified like every other; the quick test only skips
+        // the rest of a test that fails anyway. Every test starts its samples from the rows
+        // of the last one (the orientations tested are ever closer).
+        let delta = ONE >> self.params.search_steps; // steps ≤ 30: δ ≥ 1
         let mut last_failed = at_v.failed;
         let (mut lo, mut hi) = (0i32, ONE);
-        for _ in 0..self.params.search_steps {
-            let mid = lo + (hi - lo) / 2;
+        let (mut w_lo, mut w_hi) = (at_v.worst as i64, at_p.worst as i64);
+        let mut halve = false;
+        // A halving at least every other step: 2 steps + 2 always close the bracket.
+        for _ in 0..2 * self.params.search_steps as u32 + 2 {
+            let width = hi - lo;
+            if width <= delta {
+                break;
+            }
+            let cells = (width / delta) as i64; // ≥ 2
+            let j = if halve || w_lo == i32::MAX as i64 || w_lo <= 0 || w_hi > 0 {
+                cells / 2
+            } else {
+                // cells ≤ 2^30 and |w| < 2^31: the products are below 2^62.
+                let den = w_lo - w_hi;
+                ((cells * w_lo + den - 1) / den).clamp(1, cells - 1)
+            };
+            let mid = lo + j as i32 * delta;
             let q = v.slerp(p, Q30::from_bits(mid));
+            let mut rejected = None;
             if let Some((i, row)) = last_failed {
                 let warp = FrameWarp::new(camera, t_frame, q, source);
-                if !self.crop.sample_fits(&warp, i, row)? {
-                    lo = mid;
-                    continue;
+                let w = self.crop.sample_worst(&warp, i, row)?;
+                if w > 0 {
+                    rejected = Some(w);
                 }
             }
-            let e = at(q, false, rows)?;
-            if e.fits {
-                hi = mid;
+            let (fits, w) = match rejected {
+                Some(w) => (false, w),
+                None => {
+                    let e = at(q, false, rows)?;
+                    if !e.fits {
+                        last_failed = e.failed;
+                    }
+                    (e.fits, e.worst)
+                }
+            };
+            if fits {
+                (hi, w_hi) = (mid, w as i64);
             } else {
-                lo = mid;
-                last_failed = e.failed;
+                (lo, w_lo) = (mid, w as i64);
             }
+            halve = !halve && hi - lo > width / 2;
         }
         let q = if hi == ONE {
             p
@@ -534,5 +573,67 @@ pub(crate) mod tests {
             got += 1;
         }
         assert_eq!(got, 6);
+    }
+
+    /// The guarantee's interpolating search returns the point of the plain bisection (12
+    /// halvings, each a full crop test) on rotations of up to 10° per axis away from the
+    /// physical camera, at a 2 rad/s turn with a lens.
+    #[test]
+    fn the_search_returns_the_bisections_point() {
+        let mut c = CameraConfig::pinhole(1280, 720, 900.0, 900.0, 639.5, 359.5);
+        c.readout_time = 0.02;
+        c.distortion = [-0.05, 0.01];
+        let cam = Camera::new(&c).unwrap();
+        let src = FnSource(|t: Instant| -> Result<Quat, TimelineError> {
+            let s = t.as_secs_f64();
+            let shake = 0.003 * libm_sin(2.0 * core::f64::consts::PI * 17.0 * s);
+            Ok(Quat::exp(Vec3::<Q30>::from_f64([
+                shake + 0.4 * s,
+                s,
+                0.5 * shake - 0.2 * s,
+            ])))
+        });
+        let f = Bell::new(&cam, &BellParams::default()).unwrap();
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let mut clamped = 0;
+        for k in 0..60 {
+            let t = Instant::from_nanos(100_000_000 + k * 8_333_333);
+            let p = src.orientation_at(Bell::middle_row_time(&cam, t)).unwrap();
+            let v = p.mul(Quat::exp(Vec3::<Q30>::from_f64([
+                0.1 * rnd(),
+                0.1 * rnd(),
+                0.1 * rnd(),
+            ])));
+            let mut rows = [UNKNOWN; NEAR_ROWS];
+            let (q, status, pull, _) = f.guarantee(&cam, t, v, p, &src, &mut rows).unwrap();
+            let fits = |q: Quat| {
+                f.crop()
+                    .evaluate(&FrameWarp::new(&cam, t, q, &src), true)
+                    .unwrap()
+                    .fits
+            };
+            assert!(fits(q), "frame {k}");
+            if status != CropStatus::Clamped {
+                continue;
+            }
+            clamped += 1;
+            let (mut lo, mut hi) = (0i32, ONE);
+            for _ in 0..12 {
+                let mid = lo + (hi - lo) / 2;
+                if fits(v.slerp(p, Q30::from_bits(mid))) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            assert_eq!(pull, hi, "frame {k}");
+        }
+        assert!(clamped > 40, "{clamped}");
     }
 }

@@ -94,6 +94,11 @@ pub struct CropEval {
     /// if any: the guarantee's search tests it first on the next orientation
     /// ([`Crop::sample_fits`]), where it most likely fails again.
     pub failed: Option<(u16, i32)>,
+    /// The largest signed distance of a sample beyond the frame shrunk by the guard, Px
+    /// raw (> 0 when the crop does not fit, ≤ 0 when it does; over the samples seen;
+    /// [`i32::MAX`] when a sample is out of range or did not converge): how far the crop
+    /// is from fitting, which the guarantee's search interpolates.
+    pub worst: i32,
 }
 
 /// A checked crop for one camera: the rectangle, its samples and the regions.
@@ -263,11 +268,27 @@ impl Crop {
         i: u16,
         guess: i32,
     ) -> Result<bool, WarpError> {
+        Ok(self.sample_worst(warp, i, guess)? <= 0)
+    }
+
+    /// [`Self::sample_fits`] as the sample's signed distance beyond the guarded frame
+    /// ([`CropEval::worst`]: > 0 when it does not fit; [`i32::MAX`] for an index beyond
+    /// [`Self::samples`], a ray out of range or an iteration that did not converge).
+    pub fn sample_worst<O: OrientationSource + ?Sized>(
+        &self,
+        warp: &FrameWarp<'_, O>,
+        i: u16,
+        guess: i32,
+    ) -> Result<i32, WarpError> {
         let Some(([x, y], _)) = self.sample(i) else {
-            return Ok(false);
+            return Ok(i32::MAX);
         };
         let (s, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, 0)?;
-        Ok(s.in_range && s.converged && self.regions.excess(s.src).fits)
+        Ok(if s.in_range && s.converged {
+            sat32(self.regions.excess(s.src).worst)
+        } else {
+            i32::MAX
+        })
     }
 
     /// The boundary walk. Starting rows: along an edge, the linear extrapolation of the
@@ -330,6 +351,12 @@ impl Crop {
                 *b = (*b).max(v);
             }
             e.overshoot = e.overshoot.max(j.overshoot);
+            let w = if s.in_range && s.converged {
+                sat32(j.worst)
+            } else {
+                i32::MAX
+            };
+            e.worst = if e.samples == 1 { w } else { e.worst.max(w) };
             if !(j.fits && s.in_range && s.converged) {
                 e.fits = false;
                 if e.failed.is_none() {

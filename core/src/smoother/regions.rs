@@ -92,6 +92,7 @@ impl Regions {
             beyond: [0; 2],
             overshoot: 0,
             fits: true,
+            worst: i64::MIN,
         };
         let mut overshoot = 0i64;
         let g = self.guard as i64;
@@ -105,6 +106,7 @@ impl Regions {
             if v < lo + g || v > hi - g {
                 e.fits = false;
             }
+            e.worst = e.worst.max((lo + g - v).max(v - (hi - g)));
         }
         e.overshoot = sat32(overshoot.max(0));
         e
@@ -141,6 +143,9 @@ pub struct Excess {
     pub overshoot: i32,
     /// Inside the frame shrunk by the guard distance.
     pub fits: bool,
+    /// The signed distance beyond the frame shrunk by the guard (the largest over the
+    /// four edges), Px raw: > 0 exactly when the point does not fit, negative inside.
+    pub worst: i64,
 }
 
 #[cfg(test)]
