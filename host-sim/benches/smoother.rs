@@ -1,8 +1,9 @@
 //! Cost of the core's virtual camera per frame at 1280 × 720 (hover-like motion on a
 //! 1 kHz timeline): the filter's two crop tests (80 boundary samples each, solved through
-//! the rolling-shutter row-time iteration) and the velocity fit (8 timeline lookups), a
-//! frame that needs the guarantee's bisection (12 more tests), and a lookahead of 3
-//! frames (the binomial mean over 7 frames and one more crop test).
+//! the rolling-shutter row-time solve, each from the last test's source rows) and the
+//! velocity fit (8 timeline lookups), a turn whose frames sometimes need the guarantee's
+//! search (a few more tests), and a lookahead of 3 frames (the binomial mean over 7
+//! frames and one more crop test).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gyrowarp_core::camera::{Camera, CameraConfig};

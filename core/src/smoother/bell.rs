@@ -14,9 +14,11 @@
 //!      = slerp(Δp_k, Δv_{k−1}, α), α = clamp(1 − min(ω, 1)^β, α_min, α_max)  otherwise
 //! v_k  = horizon(v_{k−1} ⊗ Δv_k)                          (horizon lock, when on)
 //! guarantee: if the crop of v_k does not fit in the frame (less the guard),
-//!      v_k = slerp(v_k, p_k, f) with the smallest f ∈ (0, 1] that fits, by bisection
-//!      over `search_steps` halvings (f to 2^−steps); if p_k itself does not fit, v_k =
-//!      p_k and the frame is reported infeasible
+//!      v_k = slerp(v_k, p_k, f) with the smallest f ∈ (0, 1] that fits on the grid of
+//!      `search_steps` halvings (f = j 2^−steps, the point the bisection returns: f fits,
+//!      f − 2^−steps does not), found by an interpolating search ([`Bell`]'s
+//!      `guarantee`); if p_k itself does not fit, v_k = p_k and the frame is reported
+//!      infeasible
 //! Δv_k = v_{k−1}* ⊗ v_k                                   the velocity actually applied
 //! ```
 //!

@@ -4,8 +4,8 @@
 //! when frame k + K is known, as the binomially weighted mean of the causal path over
 //! frames k − K … k + K (a zero-phase smoothing of what the causal filter did, centred on
 //! frame k), then levelled again (horizon lock) and put through the same crop guarantee
-//! as the causal filter ([`Bell`]'s slerp toward p_k, bisection), so the guarantee is the
-//! same:
+//! as the causal filter ([`Bell`]'s slerp toward p_k, the bisection's point), so the
+//! guarantee is the same:
 //!
 //! ```text
 //! c_j   causal orientation of frame j

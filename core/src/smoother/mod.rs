@@ -14,7 +14,8 @@
 //!   toward zero (a tripod); protruding by ω it is pulled toward the physical velocity by
 //!   slerp with weight α = 1 − ω^β; and the hard guarantee: if the crop would show a pixel
 //!   from outside the frame, the orientation moves along slerp(v, p) to the nearest one
-//!   that fits (bisection);
+//!   that fits (on the grid of a bisection, found by interpolating the crop's distance
+//!   from fitting);
 //! - [`lookahead`]: k frames of latency for a smoother path (k = 0 by default), in a
 //!   fixed-capacity buffer, with the same guarantee;
 //! - [`horizon`]: the roll (and optionally the pitch) of the virtual camera locked to the

@@ -1,5 +1,8 @@
 //! The non-linear filter in f64 (the core's `smoother::bell`, same equations, same
-//! decisions, same bisection sequence).
+//! decisions). The guarantee's fraction is the point of the bisection below; the core
+//! finds the same grid point by a search that interpolates the crop's distance from
+//! fitting (`docs/ALGORITHMS.md` § Smoother), which is the same point whenever fitting
+//! is monotone along slerp(v, p).
 
 use nalgebra::UnitQuaternion;
 
