@@ -35,10 +35,12 @@ mod log {
     include!(concat!(env!("OUT_DIR"), "/replay_log.rs"));
 }
 
-/// Orientations the timeline holds: 64 ms at 1 kHz, more than a frame's lookup span
-/// (10 ms readout plus margins) plus the wait for its last row. Sized for the micro:bit's
-/// 16 KiB of RAM (see [`Replay`]).
-pub const TIMELINE: usize = 64;
+/// Orientations the timeline holds: 40 ms at 1 kHz (the 40 ms of timeline), more
+/// than a frame's lookup span (10 ms readout plus margins) plus the wait for its last
+/// row. Sized for the micro:bit's 16 KiB of RAM, which also holds the stack of the
+/// smoother's crop tests (see [`Replay`]); Bell's velocity slope, which looks 133 ms
+/// back, falls back to the one-frame velocity here.
+pub const TIMELINE: usize = 40;
 /// Strips per frame.
 pub const STRIPS: usize = 8;
 /// Mesh cell of the streamed GWMT table, px: 11 × 9 vertices at 640 × 480.
