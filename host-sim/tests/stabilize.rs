@@ -3,10 +3,10 @@
 //!
 //! Measured (docs/ALGORITHMS.md § Smoother has the table) on the camera's motion (the
 //! strapdown of the bias-corrected gyro, what the warp takes; `fusion::CameraMotion`):
-//! bell at zero lookahead reduces the jitter above 1 Hz by 18.7 dB on hover and −1.0 dB
+//! bell at zero lookahead reduces the jitter above 1 Hz by 19.0 dB on hover and −0.9 dB
 //! on fpv, the offline Gaussian by 35.1 and −0.5 dB, the low-pass by 16.6 and 0.8 dB, all
-//! with 0 crop violations; a lookahead of 3 frames reaches 19.4 and −0.2 dB, 8 frames
-//! 20.3 and 0.9 dB. The issue's 20 dB at zero lookahead is not met: see
+//! with 0 crop violations; a lookahead of 3 frames reaches 19.7 and −0.1 dB, 8 frames
+//! 20.5 and 1.0 dB. The issue's 20 dB at zero lookahead is not met: see
 //! `issue_target_20_db` (ignored) and `fpv_manoeuvres_leave_no_room_for_20_db`.
 
 use gyrowarp_core::camera::ReadoutDirection;
@@ -114,12 +114,12 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
     }
 }
 
-/// The issue's target. Not met by the causal filter on hover (18.7 dB; it was 19.9 dB
+/// The issue's target. Not met by the causal filter on hover (19.0 dB; it was 19.9 dB
 /// when the timeline held Mahony's attitude, whose accelerometer corrections added
 /// high-frequency rotation to the raw path that the filter then removed) — its residual
 /// is mostly the 1–2 Hz part of the yaw turns, which it cannot smooth without lagging out
 /// of the 10 % margin — nor by any smoother on fpv (manoeuvres above 1 Hz,
-/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 8.7–17.5 dB
+/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 11.1–19.0 dB
 /// (`hover_on_other_seeds`).
 #[test]
 #[ignore]
@@ -295,7 +295,7 @@ fn lookahead_is_at_least_as_good_as_none() {
             assert_eq!(m.crop_violations, 0, "{scen} k {k}: {m:?}");
             assert_eq!(m.latency_frames, k as usize);
             assert_eq!(m.frames, 900);
-            // Measured: hover 18.7 → 19.4 dB (k = 3) → 20.3 dB (k = 8); fpv −1.0 → −0.2 → 0.9 dB.
+            // Measured: hover 19.0 → 19.7 dB (k = 3) → 20.5 dB (k = 8); fpv −0.9 → −0.1 → 1.0 dB.
             assert!(
                 m.jitter_reduction_db >= none.jitter_reduction_db,
                 "{scen} k {k}: {m:?}"
@@ -431,8 +431,8 @@ fn horizon_lock_levels_a_banked_turn_within_the_crop() {
     let cam = export::core_camera(&ds.camera, ReadoutDirection::TopToBottom, &ds.frames).unwrap();
     let rcam = ref_camera(&ds, ReadoutDirection::TopToBottom);
     let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).filter(|&t| t > 0.1).collect();
-    // Measured: 3° → at most 0.09° left; 15° → at most 6.75° left (the crop's room for
-    // roll at 16:9 is about 8°); the twin within 5.2 arcsec over the run.
+    // Measured: 3° → at most 0.09° left; 15° → at most 6.78° left (the crop's room for
+    // roll at 16:9 is about 8°); the twin within 0.03 arcsec over the run.
     for (bank, max_out) in [(3.0f64, 0.2f64), (15.0, 7.5)] {
         let (tl, rtl) = twin_timelines(&banked_turn(bank));
         let orient = |t: f64| rtl.orientation_at(t);

@@ -64,14 +64,14 @@ pub struct BellParams {
     /// The crop and its test.
     pub crop: CropParams,
     /// d: the per-frame decay of the virtual velocity inside the inner region, [0, 1]
-    /// (default 15/16).
+    /// (default 7/8).
     pub damping: Q30,
     /// β: α = 1 − ω^β, 1..=8 (default 1).
     pub beta: u8,
     /// Halvings of the guarantee's search along slerp(v, p), 1..=30 (default 12:
     /// f to 1/4096 of the way).
     pub search_steps: u8,
-    /// α is clamped to [alpha_min, alpha_max] (default [1/2, 63/64]).
+    /// α is clamped to [alpha_min, alpha_max] (default [3/8, 63/64]).
     pub alpha_min: Q30,
     /// See `alpha_min`.
     pub alpha_max: Q30,
@@ -90,10 +90,10 @@ impl BellParams {
     pub const fn with_crop(crop: CropParams) -> Self {
         Self {
             crop,
-            damping: Q30::from_bits(63 << 24),
+            damping: Q30::from_bits(7 << 27),
             beta: 1,
             search_steps: 12,
-            alpha_min: Q30::from_bits(1 << 29),
+            alpha_min: Q30::from_bits(3 << 27),
             alpha_max: Q30::from_bits(63 << 24),
             velocity_frames: 4,
             velocity_samples: 8,

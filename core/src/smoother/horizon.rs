@@ -18,7 +18,7 @@
 //! guarantee ([`super::bell`]): when the level view would show pixels from outside the
 //! frame, the guarantee moves it toward the physical orientation, so the horizon is
 //! level only as far as the margin allows (about 8° of roll for a 10 % crop at 16:9: a
-//! 15° bank is levelled to 6.75°, `host-sim/tests/stabilize.rs`).
+//! 15° bank is levelled to 6.78°, `host-sim/tests/stabilize.rs`).
 
 use crate::math::q::sat32;
 use crate::math::trig::atan2_q30;

@@ -13,8 +13,8 @@ use super::{Orientation, Status};
 use crate::reference::timeline::{slerp, TimelineError};
 use crate::reference::warp::RefCamera;
 
-/// Parameters (the core's defaults: d = 63/64, β = 1, α ∈ [1/2, 63/64], the velocity
-/// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/8 of the
+/// Parameters (the core's defaults: d = 7/8, β = 1, α ∈ [3/8, 63/64], the velocity
+/// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/32 of the
 /// margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefBellParams {
@@ -44,11 +44,11 @@ impl RefBellParams {
     pub fn with_margin(m: f64) -> Self {
         Self {
             crop: RefCropParams::with_margin(m),
-            damping: 63.0 / 64.0,
+            damping: 7.0 / 8.0,
             beta: 1,
             search_steps: 12,
             horizon: Horizon::Off,
-            alpha_min: 0.5,
+            alpha_min: 0.375,
             alpha_max: 63.0 / 64.0,
             velocity_frames: 4,
             velocity_samples: 8,
