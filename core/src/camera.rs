@@ -281,6 +281,12 @@ impl Camera {
         self.dist.map(Q30::from_bits)
     }
 
+    /// Whether the lens bends rays (k1 or k2 not zero): the knot-based meshes hold for
+    /// pinhole cameras only.
+    pub fn has_distortion(&self) -> bool {
+        self.dist.iter().any(|&k| k != 0)
+    }
+
     /// The capture instant of (fractional) row `y` ([`Px`] raw bits) of a frame whose
     /// first-read row starts at `t_frame`: DESIGN.md's t_frame + readout·y/height.
     ///

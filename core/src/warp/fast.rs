@@ -201,7 +201,7 @@ pub fn build_fast<O: OrientationSource + ?Sized, const K: usize>(
     scratch: &mut [[i32; 2]],
 ) -> Result<MeshStats, WarpError> {
     grid.check()?;
-    if warp.camera.distortion().iter().any(|k| k.to_bits() != 0) {
+    if warp.camera.has_distortion() {
         return super::mesh::build_exact_balanced(warp, grid, out, stride, scratch);
     }
     build_on_knots(&Knots::<K>::new(warp)?, grid, out, stride, scratch)

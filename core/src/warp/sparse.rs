@@ -420,7 +420,7 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
     scratch: &mut [[i32; 2]],
 ) -> Result<MeshStats, WarpError> {
     grid.check()?;
-    if warp.camera.distortion().iter().any(|k| k.to_bits() != 0) {
+    if warp.camera.has_distortion() {
         let cell = (grid.cell as i32) << PX_FRAC;
         let exact = |half: i32, i0: i32, step: usize| Exact {
             warp,
