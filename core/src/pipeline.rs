@@ -895,13 +895,15 @@ mod tests {
             accel: [0, -8187, -286],
             ..level
         };
-        let before = {
+        // The state after the first (level) sample: attitude and motion start equal.
+        let start = {
             let mut c = stabilizer();
             c.push_imu(ImuInput::Sample(RawReading {
                 timer_us: 1_000_000,
                 ..level
             }));
-            c.orientation()
+            assert_eq!(c.motion(), c.orientation());
+            c.motion()
         };
         let tables = frames(&mut s, 2000, level, tilted);
         assert!(tables.len() >= 50, "{}", tables.len());
@@ -911,16 +913,8 @@ mod tests {
             "the image moved"
         );
         // The filter did correct: its attitude turned toward the tilt.
-        let turned = angle(before, s.orientation()).to_degrees();
+        let turned = angle(start, s.orientation()).to_degrees();
         assert!(turned > 0.5 && turned < 2.1, "attitude turned {turned}°");
-        let start = {
-            let mut c = stabilizer();
-            c.push_imu(ImuInput::Sample(RawReading {
-                timer_us: 1_000_000,
-                ..level
-            }));
-            c.motion()
-        };
         // The motion did not turn (to the renormalisation's unit of the last bit).
         assert!(angle(start, s.motion()) < 1e-8, "the motion turned");
         // … and told the timeline where up is now.
