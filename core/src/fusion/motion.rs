@@ -26,7 +26,7 @@
 //! The cost is a second strapdown step per sample ([`GyroIntegrator`]).
 
 use crate::imu::ImuSample;
-use crate::math::{Quat, Rate, Vec3, Q30};
+use crate::math::{Quat, Vec3, Q30};
 
 use super::{FusionError, FusionParams, GyroIntegrator, NoCorrection, OrientationFilter, Update};
 
@@ -78,20 +78,10 @@ impl<F: OrientationFilter> CameraMotion<F> {
         self.filter.orientation()
     }
 
-    /// The filter's online gyro-bias estimate.
-    pub fn gyro_bias(&self) -> Vec3<Rate> {
-        self.filter.gyro_bias()
-    }
-
     /// up_m = R(q_m) R(q_f)ᵀ ẑ: the world's up direction in the motion's world frame (Q30,
     /// unit up to rounding). ẑ itself when the filter makes no correction.
     pub fn up(&self) -> Vec3<Q30> {
         self.motion().rotate(self.attitude().up_in_body())
-    }
-
-    /// The filter.
-    pub fn filter(&self) -> &F {
-        &self.filter
     }
 }
 
