@@ -46,15 +46,22 @@ pub fn calibrated(cal: &Calibration, lp: &mut LowpassInverse, rec: &ImuRecord) -
     lp.apply(&cal.apply(&core_sample(rec)))
 }
 
+/// Which of the core's two orientations a run records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Track {
+    /// The filter's attitude (gravity-aligned): what `compare` checks.
+    Attitude,
+    /// The camera's motion (the strapdown of the bias-corrected gyro,
+    /// [`CameraMotion::motion`]): what the warp and the smoother take.
+    Motion,
+}
+
 /// The orientations the core computed, one per accepted sample.
 #[derive(Debug, Clone, Default)]
 pub struct CoreRun {
-    /// (t_imu in s, q = R_wc as [w, x, y, z]) per accepted sample, the first included:
-    /// the filter's attitude (gravity-aligned).
+    /// (t_imu in s, q = R_wc as [w, x, y, z]) per accepted sample, the first included,
+    /// of the [`Track`] asked for.
     pub orientations: Vec<(f64, [f64; 4])>,
-    /// The same instants, the camera's motion (the strapdown of the bias-corrected gyro,
-    /// [`CameraMotion::motion`]): what the warp and the smoother take.
-    pub motion: Vec<(f64, [f64; 4])>,
     /// Samples the filter rejected (time not increasing).
     pub rejected: usize,
     /// Gaps the filter held through.
@@ -67,19 +74,19 @@ pub fn camera_motion(kind: FilterKind, rest_bias: bool) -> CameraMotion<AnyFilte
     CameraMotion::new(AnyFilter::new(kind, rest_bias), FusionParams::default())
 }
 
-/// Runs the core's filter of `kind` over a whole log (IMU axes, IMU clock).
+/// Runs the core's filter of `kind` over a whole log, recording `track` (IMU axes, IMU clock).
 pub fn run_core(
     imu: &[ImuRecord],
     cal: &Calibration,
     kind: FilterKind,
     rest_bias: bool,
+    track: Track,
     progress: &ProgressBar,
 ) -> CoreRun {
     let mut f = camera_motion(kind, rest_bias);
     let mut lp = cal.lowpass();
     let mut run = CoreRun {
         orientations: Vec::with_capacity(imu.len()),
-        motion: Vec::with_capacity(imu.len()),
         ..CoreRun::default()
     };
     for (i, rec) in imu.iter().enumerate() {
@@ -88,8 +95,11 @@ pub fn run_core(
                 if u == Update::Gap {
                     run.gaps += 1;
                 }
-                run.orientations.push((rec.t, f.attitude().to_f64()));
-                run.motion.push((rec.t, f.motion().to_f64()));
+                let q = match track {
+                    Track::Attitude => f.attitude(),
+                    Track::Motion => f.motion(),
+                };
+                run.orientations.push((rec.t, q.to_f64()));
             }
             Err(_) => run.rejected += 1,
         }

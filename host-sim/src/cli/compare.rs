@@ -8,7 +8,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::common::{load_dataset, progress, Fusion};
-use crate::core_run::{angle_between, core_calibration, run_core};
+use crate::core_run::{angle_between, core_calibration, run_core, Track};
 use crate::dataset::Dataset;
 use crate::reference;
 
@@ -67,7 +67,14 @@ pub fn compare_orientations(
     let (cal, _) = core_calibration(&ds.camera)?;
     let ref_cal = reference::Calibration::from_camera_model(&ds.camera)?;
     let pb = progress(ds.imu.len() as u64, fusion.name());
-    let core = run_core(&ds.imu, &cal, fusion.core(), rest_bias, &pb);
+    let core = run_core(
+        &ds.imu,
+        &cal,
+        fusion.core(),
+        rest_bias,
+        Track::Attitude,
+        &pb,
+    );
     pb.finish_and_clear();
     let refr = reference::run(&ds.imu, &ref_cal, fusion.reference(), rest_bias);
     if core.orientations.len() != refr.len() {

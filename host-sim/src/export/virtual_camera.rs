@@ -14,7 +14,7 @@ use gyrowarp_core::timeline::Timeline;
 use nalgebra::UnitQuaternion;
 
 use super::{core_camera, WarpSettings, WARP_TIMELINE};
-use crate::core_run::{calibrated, camera_motion, core_calibration, run_core};
+use crate::core_run::{calibrated, camera_motion, core_calibration, run_core, Track};
 use crate::dataset::{Dataset, FrameRecord};
 use crate::reference::smoother::{gaussian, lowpass, RefCrop, RefCropParams};
 use crate::reference::warp::{Readout, RefCamera};
@@ -114,10 +114,11 @@ pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<Reference
         &cal,
         s.fusion.core(),
         s.rest_bias,
+        Track::Motion,
         &indicatif::ProgressBar::hidden(),
     );
     let entries = run
-        .motion
+        .orientations
         .iter()
         .map(|&(t, q)| {
             (
