@@ -89,8 +89,9 @@ impl TimeMap {
     }
 }
 
-/// ẑ in Q30: up in a gravity-aligned (ENU) world.
-const UP: Vec3<Q30> = Vec3::<Q30>::from_bits([0, 0, 1 << 30]);
+/// ẑ in Q30: up in a gravity-aligned (ENU) world, the up direction of a source that
+/// does not say otherwise ([`crate::warp::OrientationSource::up`]).
+pub const UP: Vec3<Q30> = Vec3::<Q30>::from_bits([0, 0, 1 << 30]);
 
 /// A ring of the last `N` (t_imu, orientation) entries, in increasing time.
 #[derive(Debug, Clone)]

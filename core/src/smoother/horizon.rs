@@ -79,7 +79,7 @@ mod tests {
     }
 
     fn z() -> Vec3<Q30> {
-        Vec3::<Q30>::from_f64([0.0, 0.0, 1.0])
+        crate::timeline::UP
     }
 
     fn rot(axis: [f64; 3], angle: f64) -> Quat {

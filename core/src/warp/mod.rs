@@ -125,7 +125,7 @@ pub trait OrientationSource {
     /// estimate for a timeline of the camera's motion ([`crate::fusion::CameraMotion`]).
     /// The horizon lock levels against it.
     fn up(&self) -> Vec3<Q30> {
-        Vec3::<Q30>::from_bits([0, 0, 1 << 30])
+        crate::timeline::UP
     }
 }
 
