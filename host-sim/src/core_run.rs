@@ -62,6 +62,10 @@ pub struct CoreRun {
     /// (t_imu in s, q = R_wc as [w, x, y, z]) per accepted sample, the first included,
     /// of the [`Track`] asked for.
     pub orientations: Vec<(f64, [f64; 4])>,
+    /// With [`Track::Motion`], the fusion's up direction in the motion's frame at the
+    /// same instants ([`CameraMotion::up`]: what the horizon lock levels against);
+    /// empty with [`Track::Attitude`].
+    pub up: Vec<[f64; 3]>,
     /// Samples the filter rejected (time not increasing).
     pub rejected: usize,
     /// Gaps the filter held through.
@@ -97,7 +101,10 @@ pub fn run_core(
                 }
                 let q = match track {
                     Track::Attitude => f.attitude(),
-                    Track::Motion => f.motion(),
+                    Track::Motion => {
+                        run.up.push(f.up().to_f64());
+                        f.motion()
+                    }
                 };
                 run.orientations.push((rec.t, q.to_f64()));
             }

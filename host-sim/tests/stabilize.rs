@@ -577,3 +577,37 @@ fn bad_input_is_a_clear_error() {
     }
     assert_eq!(v["crop_violations"], 0);
 }
+
+/// `stabilize --reference --horizon-lock`: the f64 twin levels against the core's up
+/// direction in the motion's frame (`core_motion`), read at the same sample as the
+/// streaming core, so it follows the core's path. Measured: 0.06 arcsec over 8 s of
+/// hover (against the world's ẑ instead: 29 477 arcsec, the motion frame's start-up tilt).
+#[test]
+fn the_twin_levels_against_the_cores_up() {
+    let cfg = SimConfig {
+        scenario: Scenario::Hover,
+        duration: 8.0,
+        tracks: TrackConfig {
+            count: 0,
+            ..TrackConfig::default()
+        },
+        ..SimConfig::default()
+    };
+    let ds = simulate(&cfg).unwrap().0;
+    let s = settings(Smoother::Bell {
+        lookahead: 0,
+        horizon: HorizonLock::Roll,
+    });
+    let core = virtual_path(&ds, &s, false).unwrap();
+    let twin = virtual_path(&ds, &s, true).unwrap();
+    let worst = core
+        .iter()
+        .zip(&twin)
+        .map(|(a, b)| angle(&(a.inverse() * b)).to_degrees() * 3600.0)
+        .fold(0.0f64, f64::max);
+    println!(
+        "horizon-locked twin vs core: at most {worst:.3} arcsec over {} frames",
+        core.len()
+    );
+    assert!(worst < 1.0, "{worst} arcsec");
+}

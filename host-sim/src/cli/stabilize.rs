@@ -18,10 +18,11 @@ use gyrowarp_core::warp::MeshFit;
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::common::{emit, load_dataset, write_output, Fusion};
-use crate::export::virtual_camera::{core_timeline, ref_camera};
+use crate::export::virtual_camera::{core_motion, core_timeline, ref_camera};
 use crate::export::{self, Smoother, WarpSettings, MAX_LOOKAHEAD};
 use crate::metrics::{self, plots, Input};
 use crate::reference::smoother::{Horizon, RefBell, RefBellParams, RefLookahead};
+use crate::reference::warp::ROW_TIME_MARGIN;
 use crate::reference::{self};
 
 /// The virtual camera.
@@ -161,7 +162,7 @@ pub fn virtual_path(
             export::baseline_orientations(ds, s)
         }
         Smoother::Bell { lookahead, horizon } if reference_twin => {
-            let tl = core_timeline(ds, s)?;
+            let (tl, up) = core_motion(ds, s)?;
             let clock = reference::Calibration::from_camera_model(&ds.camera)?;
             let orient = |t: f64| tl.orientation_at(clock.t_imu(t));
             let cam = ref_camera(ds, s.direction);
@@ -183,6 +184,17 @@ pub fn virtual_path(
                 Ok(())
             };
             for f in &ds.frames {
+                // The core's up as the streaming core reads it: at the first sample that
+                // covers the frame's lookup span (its rows and the row-time margin).
+                let h = cam.height as f64;
+                let last = [-ROW_TIME_MARGIN, h - 1.0 + ROW_TIME_MARGIN]
+                    .map(|y| cam.row_time(f.t, y))
+                    .into_iter()
+                    .fold(f64::MIN, f64::max);
+                let t = clock.t_imu(last);
+                if let Some(&(_, u)) = up.get(up.partition_point(|&(tu, _)| tu < t)) {
+                    la.bell.up = u;
+                }
                 take(la.push(f.t, &orient))?;
             }
             loop {

@@ -11,7 +11,7 @@ use gyrowarp_core::math::{Quat, Q30};
 use gyrowarp_core::smoother::{BellParams, CropParams, FrameOutput, HorizonLock, Lookahead};
 use gyrowarp_core::time::Instant;
 use gyrowarp_core::timeline::Timeline;
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 
 use super::{core_camera, WarpSettings, WARP_TIMELINE};
 use crate::core_run::{calibrated, camera_motion, core_calibration, run_core, Track};
@@ -108,6 +108,15 @@ pub fn ref_camera(ds: &Dataset, direction: ReadoutDirection) -> RefCamera {
 /// The core's camera motion (the strapdown of its filter's bias-corrected gyro over the
 /// whole log, what its warp takes) as an f64 timeline.
 pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<ReferenceTimeline> {
+    Ok(core_motion(ds, s)?.0)
+}
+
+/// [`core_timeline`] and, per entry, the fusion's up direction in the motion's frame
+/// (t_imu in s, unit vector): what the core's horizon lock levels against.
+pub fn core_motion(
+    ds: &Dataset,
+    s: &WarpSettings,
+) -> anyhow::Result<(ReferenceTimeline, Vec<(f64, Vector3<f64>)>)> {
     let (cal, _) = core_calibration(&ds.camera)?;
     let run = run_core(
         &ds.imu,
@@ -127,7 +136,13 @@ pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<Reference
             )
         })
         .collect();
-    Ok(ReferenceTimeline::from_entries(entries)?)
+    let up = run
+        .orientations
+        .iter()
+        .zip(&run.up)
+        .map(|(&(t, _), u)| (t, Vector3::from(*u)))
+        .collect();
+    Ok((ReferenceTimeline::from_entries(entries)?, up))
 }
 
 /// The baselines' virtual orientations (one per frame), from the core's orientations.
