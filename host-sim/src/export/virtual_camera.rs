@@ -111,12 +111,12 @@ pub fn core_timeline(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<Reference
     Ok(core_motion(ds, s)?.0)
 }
 
-/// [`core_timeline`] and, per entry, the fusion's up direction in the motion's frame
-/// (t_imu in s, unit vector): what the core's horizon lock levels against.
-pub fn core_motion(
-    ds: &Dataset,
-    s: &WarpSettings,
-) -> anyhow::Result<(ReferenceTimeline, Vec<(f64, Vector3<f64>)>)> {
+/// Per timeline entry, the fusion's up direction in the motion's frame (t_imu in s, unit
+/// vector): what the core's horizon lock levels against.
+pub type UpTrack = Vec<(f64, Vector3<f64>)>;
+
+/// [`core_timeline`] and its [`UpTrack`].
+pub fn core_motion(ds: &Dataset, s: &WarpSettings) -> anyhow::Result<(ReferenceTimeline, UpTrack)> {
     let (cal, _) = core_calibration(&ds.camera)?;
     let run = run_core(
         &ds.imu,
