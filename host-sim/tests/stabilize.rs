@@ -34,9 +34,14 @@ fn dataset(s: Scenario) -> Dataset {
 }
 
 fn dataset_seed(s: Scenario, seed: u64) -> Dataset {
+    flight(s, seed, 30.0)
+}
+
+/// A simulated flight without feature tracks.
+fn flight(s: Scenario, seed: u64, duration: f64) -> Dataset {
     let cfg = SimConfig {
         scenario: s,
-        duration: 30.0,
+        duration,
         seed,
         tracks: TrackConfig {
             count: 0,
@@ -418,16 +423,7 @@ fn tilt_deg(q: &UnitQuaternion<f64>) -> f64 {
 /// f64 twin agrees with the core.
 #[test]
 fn horizon_lock_levels_a_banked_turn_within_the_crop() {
-    let cfg = SimConfig {
-        scenario: Scenario::Static,
-        duration: 11.5,
-        tracks: TrackConfig {
-            count: 0,
-            ..TrackConfig::default()
-        },
-        ..SimConfig::default()
-    };
-    let ds = simulate(&cfg).unwrap().0;
+    let ds = flight(Scenario::Static, SimConfig::default().seed, 11.5);
     let cam = export::core_camera(&ds.camera, ReadoutDirection::TopToBottom, &ds.frames).unwrap();
     let rcam = ref_camera(&ds, ReadoutDirection::TopToBottom);
     let frames: Vec<f64> = ds.frames.iter().map(|f| f.t).filter(|&t| t > 0.1).collect();
@@ -584,16 +580,7 @@ fn bad_input_is_a_clear_error() {
 /// hover (against the world's ẑ instead: 29 477 arcsec, the motion frame's start-up tilt).
 #[test]
 fn the_twin_levels_against_the_cores_up() {
-    let cfg = SimConfig {
-        scenario: Scenario::Hover,
-        duration: 8.0,
-        tracks: TrackConfig {
-            count: 0,
-            ..TrackConfig::default()
-        },
-        ..SimConfig::default()
-    };
-    let ds = simulate(&cfg).unwrap().0;
+    let ds = flight(Scenario::Hover, SimConfig::default().seed, 8.0);
     let s = settings(Smoother::Bell {
         lookahead: 0,
         horizon: HorizonLock::Roll,
