@@ -26,9 +26,9 @@
 use crate::camera::{Camera, PX_FRAC};
 use crate::math::q::{round_shift, sat32};
 use crate::math::Q30;
-use crate::warp::{FrameWarp, OrientationSource, WarpError};
+use crate::warp::{FrameWarp, OrientationSource, SolvedPoint, WarpError};
 
-use super::regions::Regions;
+use super::regions::{Excess, Regions};
 use super::{unit_fraction, SmootherError, ONE};
 
 /// The largest number of samples along one edge.
@@ -92,7 +92,7 @@ pub struct CropEval {
     pub samples: u16,
     /// The first sample that did not fit and the source row it was solved at (Px raw),
     /// if any: the guarantee's search tests it first on the next orientation
-    /// ([`Crop::sample_fits`]), where it most likely fails again.
+    /// ([`Crop::sample_worst`]), where it most likely fails again.
     pub failed: Option<(u16, i32)>,
     /// The largest signed distance of a sample beyond the frame shrunk by the guard, Px
     /// raw (> 0 when the crop does not fit, ≤ 0 when it does; over the samples seen;
@@ -210,8 +210,7 @@ impl Crop {
         warp: &FrameWarp<'_, O>,
         full: bool,
     ) -> Result<CropEval, WarpError> {
-        let stop = if full { Stop::Never } else { Stop::Misfit };
-        self.run(warp, stop, &mut [], |_, _| {})
+        self.evaluate_near(warp, full, &mut [])
     }
 
     /// [`Self::evaluate`] of an orientation near one tested before: `rows` holds the
@@ -235,19 +234,8 @@ impl Crop {
 
     /// The crop's protrusion ω (Q30): the largest over every sample, as
     /// [`Self::evaluate`] with `full`, but the test stops at the first sample whose ω
-    /// saturates (two band widths beyond the inner region: nothing can be larger). Only
-    /// `protrusion` of the result is complete.
-    pub fn protrusion<O: OrientationSource + ?Sized>(
-        &self,
-        warp: &FrameWarp<'_, O>,
-    ) -> Result<i32, WarpError> {
-        Ok(self
-            .run(warp, Stop::Saturated, &mut [], |_, _| {})?
-            .protrusion)
-    }
-
-    /// [`Self::protrusion`] starting from (and updating) the rows of an earlier test, as
-    /// [`Self::evaluate_near`].
+    /// saturates (two band widths beyond the inner region: nothing can be larger).
+    /// `rows` as in [`Self::evaluate_near`] (empty: no earlier test).
     pub fn protrusion_near<O: OrientationSource + ?Sized>(
         &self,
         warp: &FrameWarp<'_, O>,
@@ -256,24 +244,14 @@ impl Crop {
         Ok(self.run(warp, Stop::Saturated, rows, |_, _| {})?.protrusion)
     }
 
-    /// Whether sample `i` alone fits under `warp`, its row-time iteration started at
-    /// source row `guess` (Px raw); false for a sample index beyond [`Self::samples`].
-    /// A quick rejection before a full [`Self::evaluate`]: `false` here means the crop
-    /// does not fit (up to the rounding of the different starting row), while `true`
-    /// proves nothing — only a whole evaluation ever accepts an orientation, so the
-    /// guarantee is exactly that of [`Self::evaluate`].
-    pub fn sample_fits<O: OrientationSource + ?Sized>(
-        &self,
-        warp: &FrameWarp<'_, O>,
-        i: u16,
-        guess: i32,
-    ) -> Result<bool, WarpError> {
-        Ok(self.sample_worst(warp, i, guess)? <= 0)
-    }
-
-    /// [`Self::sample_fits`] as the sample's signed distance beyond the guarded frame
-    /// ([`CropEval::worst`]: > 0 when it does not fit; [`i32::MAX`] for an index beyond
-    /// [`Self::samples`], a ray out of range or an iteration that did not converge).
+    /// Sample `i` alone under `warp`, its row-time iteration started at source row
+    /// `guess` (Px raw): its signed distance beyond the guarded frame
+    /// ([`CropEval::worst`]: positive when it does not fit; [`i32::MAX`] for an index
+    /// beyond [`Self::samples`], a ray out of range or an iteration that did not
+    /// converge). A quick rejection before a whole [`Self::evaluate`]: a positive
+    /// distance means the crop does not fit (up to the rounding of the different starting
+    /// row), while ≤ 0 proves nothing — only a whole evaluation ever accepts an
+    /// orientation, so the guarantee is exactly that of [`Self::evaluate`].
     pub fn sample_worst<O: OrientationSource + ?Sized>(
         &self,
         warp: &FrameWarp<'_, O>,
@@ -284,11 +262,7 @@ impl Crop {
             return Ok(i32::MAX);
         };
         let (s, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, 0)?;
-        Ok(if s.in_range && s.converged {
-            sat32(self.regions.excess(s.src).worst)
-        } else {
-            i32::MAX
-        })
+        Ok(distance(&s, &self.regions.excess(s.src)))
     }
 
     /// The boundary walk. Starting rows: along an edge, the linear extrapolation of the
@@ -307,6 +281,7 @@ impl Crop {
     ) -> Result<CropEval, WarpError> {
         let mut e = CropEval {
             fits: true,
+            worst: i32::MIN,
             ..CropEval::default()
         };
         let mut beyond = [0i64; 2];
@@ -351,12 +326,7 @@ impl Crop {
                 *b = (*b).max(v);
             }
             e.overshoot = e.overshoot.max(j.overshoot);
-            let w = if s.in_range && s.converged {
-                sat32(j.worst)
-            } else {
-                i32::MAX
-            };
-            e.worst = if e.samples == 1 { w } else { e.worst.max(w) };
+            e.worst = e.worst.max(distance(&s, &j));
             if !(j.fits && s.in_range && s.converged) {
                 e.fits = false;
                 if e.failed.is_none() {
@@ -377,6 +347,16 @@ impl Crop {
             .protrusion_of(beyond[0], 0)
             .max(self.regions.protrusion_of(beyond[1], 1));
         Ok(e)
+    }
+}
+
+/// A solved sample's signed distance beyond the guarded frame ([`CropEval::worst`]):
+/// [`i32::MAX`] when its ray is out of range or its iteration did not converge.
+fn distance(s: &SolvedPoint, e: &Excess) -> i32 {
+    if s.in_range && s.converged {
+        sat32(e.worst)
+    } else {
+        i32::MAX
     }
 }
 
