@@ -326,8 +326,11 @@ impl Crop {
                 *b = (*b).max(v);
             }
             e.overshoot = e.overshoot.max(j.overshoot);
-            e.worst = e.worst.max(distance(&s, &j));
-            if !(j.fits && s.in_range && s.converged) {
+            // Positive exactly when the sample is out of range, did not converge or lies
+            // outside the guarded frame.
+            let w = distance(&s, &j);
+            e.worst = e.worst.max(w);
+            if w > 0 {
                 e.fits = false;
                 if e.failed.is_none() {
                     e.failed = Some((i, sy));

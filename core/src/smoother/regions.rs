@@ -79,7 +79,7 @@ impl Regions {
                 .protrusion_of(e.beyond[0], 0)
                 .max(self.protrusion_of(e.beyond[1], 1)),
             overshoot: e.overshoot,
-            fits: e.fits,
+            fits: e.fits(),
         }
     }
 
@@ -91,10 +91,8 @@ impl Regions {
         let mut e = Excess {
             beyond: [0; 2],
             overshoot: 0,
-            fits: true,
             worst: i64::MIN,
         };
-        let mut overshoot = 0i64;
         let g = self.guard as i64;
         for (axis, &pv) in p.iter().enumerate() {
             let v = pv as i64;
@@ -102,13 +100,11 @@ impl Regions {
             let (ilo, ihi) = (self.inner[2 * axis] as i64, self.inner[2 * axis + 1] as i64);
             // |v| < 2^31 and the edges are i32: every difference is below 2^32.
             e.beyond[axis] = (ilo - v).max(v - ihi).max(0);
-            overshoot = overshoot.max((lo - v).max(v - hi));
-            if v < lo + g || v > hi - g {
-                e.fits = false;
-            }
             e.worst = e.worst.max((lo + g - v).max(v - (hi - g)));
         }
-        e.overshoot = sat32(overshoot.max(0));
+        // The distance beyond the frame itself is the guarded one less the guard:
+        // max(lo − v, v − hi) = max(lo + g − v, v − (hi − g)) − g.
+        e.overshoot = sat32((e.worst - g).max(0));
         e
     }
 
@@ -119,7 +115,7 @@ impl Regions {
             // Inside the inner region ω is 0 without the 64-bit division.
             return 0;
         }
-        let b = self.band.get(axis).copied().unwrap_or(1).max(1) as i64;
+        let b = self.band(axis);
         // Anything beyond 2 band widths reads as 2: then the distance is below 2 b < 2^30
         // and the shifted numerator below 2^60.
         let w = ((beyond.min(2 * b) << 30) + b / 2) / b;
@@ -128,8 +124,12 @@ impl Regions {
 
     /// Whether a distance `beyond` along `axis` already saturates ω (two band widths).
     pub fn saturates(&self, beyond: i64, axis: usize) -> bool {
-        let b = self.band.get(axis).copied().unwrap_or(1).max(1) as i64;
-        beyond >= 2 * b
+        beyond >= 2 * self.band(axis)
+    }
+
+    /// The band width b along `axis`, Px raw (at least 1: ω divides by it).
+    fn band(&self, axis: usize) -> i64 {
+        self.band.get(axis).copied().unwrap_or(1).max(1) as i64
     }
 }
 
@@ -141,11 +141,16 @@ pub struct Excess {
     pub beyond: [i64; 2],
     /// Distance beyond the frame edge, Px raw (0 inside).
     pub overshoot: i32,
-    /// Inside the frame shrunk by the guard distance.
-    pub fits: bool,
     /// The signed distance beyond the frame shrunk by the guard (the largest over the
     /// four edges), Px raw: > 0 exactly when the point does not fit, negative inside.
     pub worst: i64,
+}
+
+impl Excess {
+    /// Inside the frame shrunk by the guard distance (`worst` ≤ 0).
+    pub fn fits(&self) -> bool {
+        self.worst <= 0
+    }
 }
 
 #[cfg(test)]
