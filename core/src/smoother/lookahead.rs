@@ -155,23 +155,31 @@ impl<const N: usize> Lookahead<N> {
         let k = self.ahead as u32;
         let cc = c.conj();
         let (mut acc, mut wsum) = ([0i128; 3], 0i128);
-        let mut add = |r: u32, q: Quat| {
-            let w = binomial(2 * k, r);
-            for (a, x) in acc.iter_mut().zip(cc.mul(q).log().to_bits()) {
-                *a += w * x as i128;
+        // The frames come in order of their offset r (past: K − len … K − 1, then K, then
+        // the future from K + 1), so each weight follows from the last by
+        // C(2K, r + 1) = C(2K, r) (2K − r)/(r + 1), exact (the product is C(2K, r + 1)
+        // (r + 1) < 2^67), instead of a product of r terms per frame. A frame the causal
+        // filter held on (None) only advances r.
+        let np = self.past.len() as u32; // ≤ K
+        let mut r = k.saturating_sub(np);
+        let mut w = binomial(2 * k, r);
+        let mut add = |q: Option<Quat>| {
+            if let Some(q) = q {
+                for (a, x) in acc.iter_mut().zip(cc.mul(q).log().to_bits()) {
+                    *a += w * x as i128;
+                }
+                wsum += w;
             }
-            wsum += w;
+            // r ≤ 2K here: at r = 2K the next weight is 0 and never used.
+            w = w * (2 * k).saturating_sub(r) as i128 / (r + 1) as i128;
+            r += 1;
         };
-        // past holds frames k − len … k − 1: offset r = K − (len − i).
-        let np = self.past.len() as u32;
-        for (i, &q) in self.past.iter().enumerate() {
-            add(k - (np - i as u32), q);
+        for &q in self.past.iter() {
+            add(Some(q));
         }
-        add(k, c);
-        for (i, f) in self.future.iter().enumerate() {
-            if let Ok(o) = f.output {
-                add(k + 1 + i as u32, o.orientation);
-            }
+        add(Some(c));
+        for f in self.future.iter() {
+            add(f.output.ok().map(|o| o.orientation));
         }
         // wsum ≥ C(2K, K) ≥ 1; |mean| ≤ max |x| < 2^31.
         let mean = acc.map(|a| sat32_i128(a / wsum.max(1)));
