@@ -296,10 +296,15 @@ impl Bell {
             }
         };
         let v = self.params.horizon.apply(v_prev.mul(dv), source.up());
-        let mut rows = self.rows;
-        let (v, status, pull, overshoot) =
-            self.guarantee(camera, t_frame, v, p, source, &mut rows)?;
-        self.rows = rows;
+        let (v, status, pull, overshoot) = guarantee(
+            &self.crop,
+            self.params.search_steps,
+            camera,
+            t_frame,
+            (v, p),
+            source,
+            &mut self.rows,
+        )?;
         let applied = v_prev.conj().mul(v);
         self.state = Some(State {
             v,
@@ -333,91 +338,114 @@ impl Bell {
         source: &O,
         rows: &mut [i32],
     ) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
-        let at = |q: Quat, full: bool, rows: &mut [i32]| {
-            let warp = FrameWarp::new(camera, t_frame, q, source);
-            self.crop.evaluate_near(&warp, full, rows)
-        };
-        let at_v = at(v, false, rows)?;
-        if at_v.fits {
-            return Ok((v, CropStatus::Inside, 0, 0));
-        }
-        let at_p = at(p, true, rows)?;
-        if !at_p.fits {
-            return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
-        }
-        // The search for f on the bisection's grid f = j δ, δ = 2^−steps: the answer is the
-        // grid point hi whose crop fits while that of hi − δ does not (lo) — what the
-        // bisection of `search_steps` halvings returns whenever fitting is monotone along
-        // slerp(v, p), as it is for a rotation toward the physical camera. Instead of
-        // halving, each step tests the grid point just past the linear crossing of the
-        // crop's signed distance from fitting (CropEval::worst: > 0 at lo, ≤ 0 at hi),
-        //
-        //     j = ⌈n w_lo / (w_lo − w_hi)⌉, clamped to 1 … n − 1   (n = (hi − lo)/δ cells),
-        //
-        // which is nearly linear in f over a small rotation: typically the first point
-        // fits and the one below it does not, two tests where the bisection needs twelve.
-        // A step that leaves more than half the bracket, or a distance that is not known
-        // (a sample out of range or not converged), makes the next step a halving, so the
-        // search never takes more than about twice the bisection's steps. Each rejected f
-        // is usually rejected by the same sample as the last rejection (the crop pokes out
-        // at one corner or edge): that sample is tried first, from the source row it had,
-        // and a full test runs only when it fits. Only a full test ever accepts an f, so
-        // the accepted orientation is verified like every other; the quick test only skips
-        // the rest of a test that fails anyway. Every test starts its samples from the rows
-        // of the last one (the orientations tested are ever closer).
-        let delta = ONE >> self.params.search_steps; // steps ≤ 30: δ ≥ 1
-        let mut last_failed = at_v.failed;
-        let (mut lo, mut hi) = (0i32, ONE);
-        let (mut w_lo, mut w_hi) = (at_v.worst as i64, at_p.worst as i64);
-        let mut halve = false;
-        // A halving at least every other step: 2 steps + 2 always close the bracket.
-        for _ in 0..2 * self.params.search_steps as u32 + 2 {
-            let width = hi - lo;
-            if width <= delta {
-                break;
-            }
-            let cells = (width / delta) as i64; // ≥ 2
-            let j = if halve || w_lo == i32::MAX as i64 || w_lo <= 0 || w_hi > 0 {
-                cells / 2
-            } else {
-                // cells ≤ 2^30 and |w| < 2^31: the products are below 2^62.
-                let den = w_lo - w_hi;
-                ((cells * w_lo + den - 1) / den).clamp(1, cells - 1)
-            };
-            let mid = lo + j as i32 * delta;
-            let q = v.slerp(p, Q30::from_bits(mid));
-            let mut rejected = None;
-            if let Some((i, row)) = last_failed {
-                let warp = FrameWarp::new(camera, t_frame, q, source);
-                let w = self.crop.sample_worst(&warp, i, row)?;
-                if w > 0 {
-                    rejected = Some(w);
-                }
-            }
-            let (fits, w) = match rejected {
-                Some(w) => (false, w),
-                None => {
-                    let e = at(q, false, rows)?;
-                    if !e.fits {
-                        last_failed = e.failed;
-                    }
-                    (e.fits, e.worst)
-                }
-            };
-            if fits {
-                (hi, w_hi) = (mid, w as i64);
-            } else {
-                (lo, w_lo) = (mid, w as i64);
-            }
-            halve = !halve && hi - lo > width / 2;
-        }
-        let q = if hi == ONE {
-            p
-        } else {
-            v.slerp(p, Q30::from_bits(hi))
-        };
-        Ok((q, CropStatus::Clamped, hi, 0))
+        guarantee(
+            &self.crop,
+            self.params.search_steps,
+            camera,
+            t_frame,
+            (v, p),
+            source,
+            rows,
+        )
     }
+}
+
+/// [`Bell::guarantee`] on the crop and the search's halvings `steps` alone, so that the
+/// filter can hand it its own `rows` without a copy. `path` is (v, p).
+fn guarantee<O: OrientationSource + ?Sized>(
+    crop: &Crop,
+    steps: u8,
+    camera: &Camera,
+    t_frame: Instant,
+    path: (Quat, Quat),
+    source: &O,
+    rows: &mut [i32],
+) -> Result<(Quat, CropStatus, i32, i32), SmootherError> {
+    let (v, p) = path;
+    let at = |q: Quat, full: bool, rows: &mut [i32]| {
+        let warp = FrameWarp::new(camera, t_frame, q, source);
+        crop.evaluate_near(&warp, full, rows)
+    };
+    let at_v = at(v, false, rows)?;
+    if at_v.fits {
+        return Ok((v, CropStatus::Inside, 0, 0));
+    }
+    let at_p = at(p, true, rows)?;
+    if !at_p.fits {
+        return Ok((p, CropStatus::Infeasible, ONE, at_p.overshoot));
+    }
+    // The search for f on the bisection's grid f = j δ, δ = 2^−steps: the answer is the
+    // grid point hi whose crop fits while that of hi − δ does not (lo) — what the
+    // bisection of `search_steps` halvings returns whenever fitting is monotone along
+    // slerp(v, p), as it is for a rotation toward the physical camera. Instead of
+    // halving, each step tests the grid point just past the linear crossing of the
+    // crop's signed distance from fitting (CropEval::worst: > 0 at lo, ≤ 0 at hi),
+    //
+    //     j = ⌈n w_lo / (w_lo − w_hi)⌉, clamped to 1 … n − 1   (n = (hi − lo)/δ cells),
+    //
+    // which is nearly linear in f over a small rotation: typically the first point
+    // fits and the one below it does not, two tests where the bisection needs twelve.
+    // A step that leaves more than half the bracket, or a distance that is not known
+    // (a sample out of range or not converged), makes the next step a halving, so the
+    // search never takes more than about twice the bisection's steps. Each rejected f
+    // is usually rejected by the same sample as the last rejection (the crop pokes out
+    // at one corner or edge): that sample is tried first, from the source row it had,
+    // and a full test runs only when it fits. Only a full test ever accepts an f, so
+    // the accepted orientation is verified like every other; the quick test only skips
+    // the rest of a test that fails anyway. Every test starts its samples from the rows
+    // of the last one (the orientations tested are ever closer).
+    let delta = ONE >> steps; // steps ≤ 30: δ ≥ 1
+    let mut last_failed = at_v.failed;
+    let (mut lo, mut hi) = (0i32, ONE);
+    let (mut w_lo, mut w_hi) = (at_v.worst as i64, at_p.worst as i64);
+    let mut halve = false;
+    // A halving at least every other step: 2 steps + 2 always close the bracket.
+    for _ in 0..2 * steps as u32 + 2 {
+        let width = hi - lo;
+        if width <= delta {
+            break;
+        }
+        let cells = (width / delta) as i64; // ≥ 2
+        let j = if halve || w_lo == i32::MAX as i64 || w_lo <= 0 || w_hi > 0 {
+            cells / 2
+        } else {
+            // cells ≤ 2^30 and |w| < 2^31: the products are below 2^62.
+            let den = w_lo - w_hi;
+            ((cells * w_lo + den - 1) / den).clamp(1, cells - 1)
+        };
+        let mid = lo + j as i32 * delta;
+        let q = v.slerp(p, Q30::from_bits(mid));
+        let mut rejected = None;
+        if let Some((i, row)) = last_failed {
+            let warp = FrameWarp::new(camera, t_frame, q, source);
+            let w = crop.sample_worst(&warp, i, row)?;
+            if w > 0 {
+                rejected = Some(w);
+            }
+        }
+        let (fits, w) = match rejected {
+            Some(w) => (false, w),
+            None => {
+                let e = at(q, false, rows)?;
+                if !e.fits {
+                    last_failed = e.failed;
+                }
+                (e.fits, e.worst)
+            }
+        };
+        if fits {
+            (hi, w_hi) = (mid, w as i64);
+        } else {
+            (lo, w_lo) = (mid, w as i64);
+        }
+        halve = !halve && hi - lo > width / 2;
+    }
+    let q = if hi == ONE {
+        p
+    } else {
+        v.slerp(p, Q30::from_bits(hi))
+    };
+    Ok((q, CropStatus::Clamped, hi, 0))
 }
 
 #[cfg(test)]
