@@ -70,7 +70,25 @@ fn cordic_start(y: i32, x: i32) -> Option<(i64, i64, i64)> {
 
 /// atan2(y, x) for raw values of any common format with |x|, |y| < 2³¹, as Q30 rad in
 /// (−π, π] (i64 because π exceeds the Q30 range). atan2(0, 0) = 0.
+///
+/// The same angle, bit for bit, from either loop: [`atan2_q30_branchless`] on a 64-bit
+/// host, where a mispredicted branch costs more than the few extra instructions (a
+/// pipelined core), [`atan2_q30_plain`] on a Cortex-M, where the 64-bit masks cost more
+/// instructions than the branches cost cycles.
+#[inline]
 pub fn atan2_q30(y: i32, x: i32) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    {
+        atan2_q30_branchless(y, x)
+    }
+    #[cfg(not(target_pointer_width = "64"))]
+    {
+        atan2_q30_plain(y, x)
+    }
+}
+
+/// [`atan2_q30`] by the textbook CORDIC loop, one branch on the sign of y per step.
+pub fn atan2_q30_plain(y: i32, x: i32) -> i64 {
     let Some((mut xs, mut ys, base)) = cordic_start(y, x) else {
         return 0;
     };
@@ -93,7 +111,7 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
     (base + z).clamp(-PI_Q30 + 1, PI_Q30)
 }
 
-/// [`atan2_q30`] bit for bit, with CORDIC steps that do not branch.
+/// [`atan2_q30_plain`] bit for bit, with CORDIC steps that do not branch.
 ///
 /// Each step of the plain loop branches on the sign of y, which follows the data: a
 /// pipelined host mispredicts it about half the time (32 steps, two calls per 9D VQF
@@ -156,7 +174,7 @@ mod tests {
         for (y, x) in cases {
             assert_eq!(
                 atan2_q30_branchless(y, x),
-                atan2_q30(y, x),
+                atan2_q30_plain(y, x),
                 "atan2({y}, {x})"
             );
         }

@@ -9,19 +9,11 @@
 //! stays consistent for `new_time` of rotation becomes the new reference.
 
 use crate::math::q::sat32;
-// The same angle either way: branchless where a mispredicted branch costs more than the
-// few extra instructions (a pipelined 64-bit host), the plain loop on a Cortex-M (where
-// the 64-bit masks cost more instructions than the branches cycles).
-#[cfg(not(target_pointer_width = "64"))]
-use crate::math::trig::atan2_q30;
-#[cfg(target_pointer_width = "64")]
-use crate::math::trig::atan2_q30_branchless as atan2_q30;
+use crate::math::trig::{atan2_q30, PI_Q30};
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
 use super::butterworth::round_i128;
 
-/// π in Q30.
-const PI_Q30: i64 = 3_373_259_426;
 /// Guard bits of the low-passed norm (Q20 → Q40) and dip (Q30 → Q50).
 const GUARD: u32 = 20;
 
