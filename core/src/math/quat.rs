@@ -270,9 +270,7 @@ impl Quat {
     /// [`Quat::exp`] and clear the residual.
     pub fn exp_q58(delta: [i64; 3], residual: &mut [i64; 3]) -> Self {
         let d30 = delta.map(|v| sat32(v >> 28));
-        // Each square of an i32 is ≤ 2^62, shifted to Q30 (≤ 2^32) before the sum of three.
-        let sq = |v: i32| (mul_i32(v, v) + (1 << 29)) >> 30;
-        let t = sq(d30[0]) + sq(d30[1]) + sq(d30[2]);
+        let t = theta2_q30(d30.map(i64::from));
         if t > LARGE_T {
             *residual = [0; 3];
             return Self::exp(Vec3::from_bits(d30));
