@@ -30,22 +30,20 @@ pub const BIAS_FRAC: u32 = 45;
 pub const P_FRAC: u32 = 30;
 const ONE_P: i32 = 1 << P_FRAC;
 
-/// round(a · b / 2^30) for |a| < 2^62 and a Q30 factor |b| ≤ 2^31: a = hi·2^30 + lo,
+/// round(a · b / 2^30) for |a| < 2^62 and a Q30 factor |b| < 2^31: a = hi·2^30 + lo,
 /// so a·b/2^30 = hi·b + lo·b/2^30 with hi·b < 2^63 and lo·b < 2^61.
-#[inline(always)]
+///
+/// The saturating form for any state. The sample path does not come here: its operands
+/// are far below the bounds (b̂ is clipped to 2^40, innovations are below 2^61 unless a
+/// measurement saturated), and [`BiasKf::project`] and the gain products check that
+/// once and take [`mul_q30_in_range`] instead.
 pub fn mul_q30(a: i64, b: i64) -> i64 {
     let hi = a >> 30;
     let lo = (a & ((1 << 30) - 1)) as i32;
-    // The bias states and innovations are far below 2^61 (b̂ is clipped to 2^40), so hi
-    // fits i32 and hi·b is one 32 × 32-bit product; the wide form covers any other state.
     let b32 = b.clamp(i32::MIN as i64, i32::MAX as i64) as i32;
-    let high = if hi == hi as i32 as i64 && b == b32 as i64 {
-        mul_i32(hi as i32, b32)
-    } else {
-        hi.saturating_mul(b)
-    };
     // |lo·b| < 2^61: the rounding add is safe.
-    high.saturating_add((mul_i32(lo, b32) + (1 << 29)) >> 30)
+    hi.saturating_mul(b)
+        .saturating_add((mul_i32(lo, b32) + (1 << 29)) >> 30)
 }
 
 /// 2⁶²/t for t in [2³¹, 2³²) (that is 2³⁰/τ with τ = t/2³² in [½, 1)), by Newton's
