@@ -254,6 +254,17 @@ const fn round_shift_or_id(x: i64, s: u32) -> i64 {
     }
 }
 
+/// [`scale_by`] of every component by one `m · 2^e` known to need a right shift
+/// 30 − e ∈ [1, 62] — the tail of a block-floating-point normalisation, whose sum of
+/// squares is a value in [1/4, 4], so 1/√ ∈ [1/2, 2]: the shift is formed once and each
+/// component is one 32 × 32-bit product and a rounding shift. The components are raw
+/// values of at most 2³⁰ in magnitude (|c·m| < 2⁶¹: the rounding add is safe).
+#[inline(always)]
+pub(crate) fn scale_all_by<const N: usize>(c: [i64; N], m: i32, e: i32) -> [i32; N] {
+    let s = (30 - e).clamp(1, 62) as u32;
+    c.map(|c| sat32((mul_i32(c as i32, m) + (1 << (s - 1))) >> s))
+}
+
 /// Scales raw `v` by `m · 2^e` (m in Q30, as returned by [`inv_sqrt`]), rounding to
 /// nearest and saturating to i32. |v·m| < 2⁶² always, so the product is exact in i64.
 #[inline]

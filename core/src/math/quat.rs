@@ -468,11 +468,8 @@ impl Quat {
         let sq = |c: i64| mul_i32(c as i32, c as i32);
         let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);
         let (mant, e) = super::q::inv_sqrt(n, 60)?;
-        // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4]: 1/√ ∈ [1/2, 2], so the shift 30 − e
-        // of `scale_by` is one small positive number for all four components, formed once
-        // (|b·m| < 2^61: the rounding add is safe).
-        let s = (30 - e).clamp(1, 62) as u32;
-        let r = b.map(|c| sat32((mul_i32(c as i32, mant) + (1 << (s - 1))) >> s));
+        // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4].
+        let r = super::q::scale_all_by(b, mant, e);
         Some(Self {
             w: r[0],
             x: r[1],

@@ -198,11 +198,8 @@ pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     let sq = |c: i64| mul_i32(c as i32, c as i32);
     let n = sq(b[0]) + sq(b[1]) + sq(b[2]);
     let (mant, e) = super::q::inv_sqrt(n, 60)?;
-    // Σb² ∈ [2^58, 3·2^60] is a value in [1/4, 3], so 1/√ ∈ [0.57, 2] and the shift
-    // 30 − e of `scale_by` is the same small positive number for all three components:
-    // formed once, and each component is one product and a rounding shift (|b·m| < 2^61).
-    let s = (30 - e).clamp(1, 62) as u32;
-    Some(b.map(|c| sat32((mul_i32(c as i32, mant) + (1 << (s - 1))) >> s)))
+    // Σb² ∈ [2^58, 3·2^60] is a value in [1/4, 3].
+    Some(super::q::scale_all_by(b, mant, e))
 }
 
 #[cfg(test)]
