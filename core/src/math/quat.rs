@@ -270,9 +270,7 @@ impl Quat {
     /// [`Quat::exp`] and clear the residual.
     pub fn exp_q58(delta: [i64; 3], residual: &mut [i64; 3]) -> Self {
         let d30 = delta.map(|v| sat32(v >> 28));
-        // Each square of an i32 is ≤ 2^62, shifted to Q30 (≤ 2^32) before the sum of three.
-        let sq = |v: i32| (mul_i32(v, v) + (1 << 29)) >> 30;
-        let t = sq(d30[0]) + sq(d30[1]) + sq(d30[2]);
+        let t = theta2_q30(d30.map(i64::from));
         if t > LARGE_T {
             *residual = [0; 3];
             return Self::exp(Vec3::from_bits(d30));
@@ -470,11 +468,8 @@ impl Quat {
         let sq = |c: i64| mul_i32(c as i32, c as i32);
         let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);
         let (mant, e) = super::q::inv_sqrt(n, 60)?;
-        // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4]: 1/√ ∈ [1/2, 2], so the shift 30 − e
-        // of `scale_by` is one small positive number for all four components, formed once
-        // (|b·m| < 2^61: the rounding add is safe).
-        let s = (30 - e).clamp(1, 62) as u32;
-        let r = b.map(|c| sat32((mul_i32(c as i32, mant) + (1 << (s - 1))) >> s));
+        // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4].
+        let r = super::q::scale_all_by(b, mant, e);
         Some(Self {
             w: r[0],
             x: r[1],
