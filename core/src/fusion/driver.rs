@@ -11,8 +11,8 @@
 //! Fixed point: the midpoint of the two rates (exact: its floor in i32 plus the dropped
 //! bit) plus the correction, times dt (Q32 s), is ω̄·dt in Q57, which is δ in Q58 — one
 //! 32 × 32-bit product per axis. dt carries its rounding to Q32 to the next step (a
-//! constant 1 ms is not a whole number of 2⁻³² s). The step q_{k−1} ⊗ exp(δ) is taken by
-//! the filter's [`Integration`]:
+//! constant 1 ms is not a whole number of 2⁻³² s) and is converted only when the interval
+//! changes. The step q_{k−1} ⊗ exp(δ) is taken by the filter's [`Integration`]:
 //!
 //! - [`Integration::StepQ36`] (gyro, Mahony, Madgwick): [`Quat::step_q58`], the product
 //!   with the series [1 − θ²/2 + θ⁴/24, δ(1 − θ²/6)] and the one-Newton-step
@@ -139,6 +139,9 @@ pub struct Fusion<C> {
     /// number of 2⁻³² s, and rounding it the same way at every step would bias the
     /// integrated angle by 7·10⁻⁸ relative.
     dt_residual: u64,
+    /// The last integrated interval in ns (0: none yet) and in Q62 s.
+    dt_nanos: i64,
+    dt_q62: u64,
     rest: Option<RestBias>,
     max_dt: Duration,
     gyro_sample: GyroSample,
@@ -156,6 +159,8 @@ impl<C: Correction> Fusion<C> {
             v_residual: [0; 3],
             general: false,
             dt_residual: 0,
+            dt_nanos: 0,
+            dt_q62: 0,
             rest: params.rest.map(RestBias::new),
             max_dt: params.max_dt,
             gyro_sample: params.gyro_sample,
@@ -252,12 +257,21 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
             return Err(FusionError::NonIncreasingTime);
         }
         let dt = s.t - last_t;
-        // The interval in Q62 s (one 32 × 32-bit product).
-        let d = match dt.to_secs_q62() {
-            Some(d) if dt <= self.max_dt => d,
-            _ => {
-                self.restart(s);
-                return Ok(Update::Gap);
+        // The interval in Q62 s: converted (and checked against max_dt) when it differs
+        // from the last one, a steady sample rate converts it once.
+        let d = if dt.nanos() == self.dt_nanos {
+            self.dt_q62
+        } else {
+            match dt.to_secs_q62() {
+                Some(d) if dt <= self.max_dt => {
+                    self.dt_nanos = dt.nanos();
+                    self.dt_q62 = d;
+                    d
+                }
+                _ => {
+                    self.restart(s);
+                    return Ok(Update::Gap);
+                }
             }
         };
         // dt < 1 s: d < 2^62, plus a remainder < 2^30 — no overflow, and the quotient

@@ -15,8 +15,9 @@
 //! vanish below one unit and stall the filter 1/(2k) units (15 µrad/s) from its input;
 //! with the guard bits each increment is one 32 × 32-bit product of k and Δ rounded to
 //! two sample units, so a state comes to within 2⁻²⁴ rad/s (6·10⁻⁸ rad/s) of a constant
-//! input. The accelerometer's deviation is only tested when the gyro's says still (its
-//! low-pass is stepped either way).
+//! input. The gains are computed once per interval length, b̂ is rounded to Rate only
+//! when it is learned, and the accelerometer's deviation is only tested when the gyro's
+//! says still (its low-pass is stepped either way).
 
 use crate::imu::ImuSample;
 use crate::math::q::sat32;
@@ -69,9 +70,17 @@ pub struct RestBias {
     /// 1/τ_lp and 1/τ_b in Q16 (s⁻¹): at most 1000 s⁻¹ (τ ≥ 1 ms), so below 2²⁶.
     inv_tau_lp: u32,
     inv_tau_b: u32,
+    /// The interval the gains below were computed for (ns; 0: none yet).
+    gain_dt: i64,
+    /// k = min(dt/τ_lp, 1) and min(dt/τ_b, 1) in Q30 for `gain_dt`: a steady sample rate
+    /// computes them once.
+    k_lp: i64,
+    k_b: i64,
     w_lp: [i64; 3],
     a_lp: Option<[i64; 3]>,
     bias: [i64; 3],
+    /// b̂ rounded to Rate (what [`RestBias::bias`] returns), updated with `bias`.
+    bias_rate: Vec3<Rate>,
     t_rest: Duration,
     started: bool,
 }
@@ -88,9 +97,13 @@ impl RestBias {
             p,
             inv_tau_lp: inv(p.tau_lp),
             inv_tau_b: inv(p.tau_bias),
+            gain_dt: 0,
+            k_lp: 0,
+            k_b: 0,
             w_lp: [0; 3],
             a_lp: None,
             bias: [0; 3],
+            bias_rate: Vec3::<Rate>::ZERO,
             t_rest: Duration::ZERO,
             started: false,
         }
@@ -112,9 +125,7 @@ impl RestBias {
 
     /// The bias estimate b̂ rounded to [`Rate`].
     pub fn bias(&self) -> Vec3<Rate> {
-        // |b̂| < 2^51 (see `low_pass`): the rounding add cannot wrap and the rounded value
-        // fits i32, sat32 only documents it.
-        Vec3::<Rate>::from_bits(self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)))
+        self.bias_rate
     }
 
     /// Takes sample k (interval `dt`); returns b̂_k.
@@ -123,17 +134,20 @@ impl RestBias {
             self.restart(s);
             return self.bias();
         }
-        // dt in Q32 s, rounded (dt < 1 s: the driver has checked it against max_dt); the
-        // same for every sample at a steady rate, unlike the driver's error-fed dt.
-        let dt_q = dt.to_secs_q32().unwrap_or(u32::MAX);
-        let k_lp = gain_q30(dt_q, self.inv_tau_lp);
+        if dt.nanos() != self.gain_dt {
+            // dt in Q32 s, rounded (dt < 1 s: the driver has checked it against max_dt).
+            let dt_q = dt.to_secs_q32().unwrap_or(u32::MAX);
+            self.k_lp = gain_q30(dt_q, self.inv_tau_lp);
+            self.k_b = gain_q30(dt_q, self.inv_tau_b);
+            self.gain_dt = dt.nanos();
+        }
         let w = s.gyro.to_bits().map(|v| (v as i64) << GUARD);
-        low_pass(&mut self.w_lp, w, k_lp);
+        low_pass(&mut self.w_lp, w, self.k_lp);
         let gyro_still = below(w, self.w_lp, self.p.gyro_threshold.to_bits());
         let accel_still = match (s.accel, self.a_lp.as_mut()) {
             (Some(a), Some(lp)) => {
                 let a = a.to_bits().map(|v| (v as i64) << GUARD);
-                low_pass(lp, a, k_lp);
+                low_pass(lp, a, self.k_lp);
                 // Only asked when the gyro is still (the state is updated either way).
                 gyro_still && below(a, *lp, self.p.accel_threshold.to_bits())
             }
@@ -150,9 +164,14 @@ impl RestBias {
             Duration::ZERO
         };
         if self.learning() {
-            low_pass(&mut self.bias, w, gain_q30(dt_q, self.inv_tau_b));
+            low_pass(&mut self.bias, w, self.k_b);
+            // |b̂| < 2^51 (see `low_pass`): the rounded value fits i32, sat32 only
+            // documents it.
+            self.bias_rate = Vec3::<Rate>::from_bits(
+                self.bias.map(|b| sat32((b + (1 << (GUARD - 1))) >> GUARD)),
+            );
         }
-        self.bias()
+        self.bias_rate
     }
 }
 

@@ -617,9 +617,9 @@ mod tests {
 #[cfg(test)]
 mod size {
     /// The firmware demo keeps one `AnyFilter` per kind (each as large as this) on a
-    /// 16 KiB Cortex-M0; keep the VQF state from creeping up. Measured on the host: 1,112 B
+    /// 16 KiB Cortex-M0; keep the VQF state from creeping up. Measured on the host: 1,160 B
     /// (the 64-bit hosts' wide coefficient forms add 64 B that a Cortex-M does not
-    /// carry; the driver's fused-step remainders 24 B); the
+    /// carry; the driver's cached interval and fused-step remainders 72 B); the
     /// micro:bit run of `fusion-demo-qemu` in CI is the check that it still fits there.
     #[test]
     fn the_filter_state_stays_small() {
