@@ -114,9 +114,10 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
             it += 1;
             let step = (src[1] as i64 - y_row as i64).unsigned_abs();
             // A step that stays on the same clamped row time has converged too (only
-            // looked at when the step is large: a row time is a 64-bit division).
-            let converged =
-                step <= TOLERANCE as u64 || self.camera.row_time(self.t_frame, src[1]) == t;
+            // looked at when the step is large, and without a row time's 64-bit division
+            // unless the rows are within a few nanoseconds: [`same_row_time`]).
+            let converged = step <= TOLERANCE as u64
+                || same_row_time(self.camera, self.t_frame, t, y_row, src[1]);
             if converged || it >= MAX_ITERATIONS {
                 return Ok(SolvedPoint {
                     src,
