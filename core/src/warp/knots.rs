@@ -77,11 +77,10 @@ pub struct Knot {
     pub row: i32,
     /// Its capture instant.
     pub time: Instant,
-    /// R_k = R_wc(t_k)ᵀ R_v, Q30, row-major.
-    pub r: [[i32; 3]; 3],
     /// η_k = (Y_k − c_y)/f_y, Q28.
     pub eta: i32,
-    /// R_wc(t_k)ᵀ R_v as the quaternion q(t_k)* ⊗ q_v (R above is its matrix).
+    /// R_k = R_wc(t_k)ᵀ R_v as the quaternion q(t_k)* ⊗ q_v. Its matrix enters only the
+    /// bands' form coefficients, made once in [`Knots::new`] and kept there.
     pub q: Quat,
 }
 
@@ -142,8 +141,8 @@ pub struct Knots<'a, const K: usize> {
     knots: [Knot; K],
     /// Knots in use (2 ≤ len ≤ K).
     len: usize,
-    /// Each band's form coefficients ([`Self::coefficients`], Q29), computed once per
-    /// frame: a grid row's start and every band move of a point's search take them.
+    /// Each band's form coefficients ([`coefficients`], Q29), computed once per frame: a
+    /// grid row's start and every band move of a point's search take them.
     coef: [[[i32; 3]; 6]; K],
 }
 
@@ -178,31 +177,31 @@ impl<'a, const K: usize> Knots<'a, K> {
         for (knot, &row) in knots.iter_mut().zip(&rows).take(len) {
             let time = cam.row_time(warp.t_frame, row);
             let q = warp.relative_rotation(time)?;
-            let r = q.to_mat3().to_bits();
             // (Y − c_y)/f_y in Q28, as the camera's own output rays; |η| < 8 for rows of
             // a checked camera and its margin (70.5° ↔ 2.83), so the narrowing is exact.
             let eta = sat32(cam.ray(0, row)[1]);
-            *knot = Knot {
-                row,
-                time,
-                r,
-                eta,
-                q,
-            };
+            *knot = Knot { row, time, eta, q };
         }
-        let mut out = Self {
+        // Band k's coefficients from the matrices R_k and R_{k+1}, each made once.
+        let mut coef = [[[0; 3]; 6]; K];
+        let mut lo = knots.first().copied().unwrap_or_default();
+        let mut r_lo = lo.q.to_mat3().to_bits();
+        for (hi, slot) in knots
+            .iter()
+            .skip(1)
+            .zip(&mut coef)
+            .take(len.saturating_sub(1))
+        {
+            let r_hi = hi.q.to_mat3().to_bits();
+            *slot = coefficients(&lo, hi, r_lo, r_hi);
+            (lo, r_lo) = (*hi, r_hi);
+        }
+        Ok(Self {
             camera: cam,
             knots,
             len,
-            coef: [[[0; 3]; 6]; K],
-        };
-        for k in 0..len.saturating_sub(1) {
-            let c = out.coefficients(k);
-            if let Some(slot) = out.coef.get_mut(k) {
-                *slot = c;
-            }
-        }
-        Ok(out)
+            coef,
+        })
     }
 
     /// The camera.
@@ -223,38 +222,6 @@ impl<'a, const K: usize> Knots<'a, K> {
         k.saturating_sub(1).min(self.len.saturating_sub(2))
     }
 
-    /// The band's form coefficients (Q29) for n = (n_x, n_y, 1): A, B, d_x,k, Δd_x,
-    /// d_z,k, Δd_z.
-    fn coefficients(&self, k: usize) -> [[i32; 3]; 6] {
-        let lo = self.knots.get(k).copied().unwrap_or_default();
-        let hi = self.knots.get(k + 1).copied().unwrap_or(lo);
-        let (p, q) = (lo.r, hi.r);
-        let d_eta = hi.eta as i64 - lo.eta as i64;
-        // η (Q28) · R (Q30) = Q58 → Q29. |η| < 8 and |R| ≤ 1: below 2^61.
-        let eta_times = |e: i64, v: i32| round_shift(e * v as i64, 29);
-        core::array::from_fn(|form| {
-            core::array::from_fn(|c| {
-                let (p1, p2) = (p[1][c] as i64, p[2][c] as i64);
-                let (q1, q2) = (q[1][c] as i64, q[2][c] as i64);
-                // Q30 → Q29 for the plain rows.
-                let half = |v: i64| round_shift(v, 1);
-                let v = match form {
-                    A => half(p1) - eta_times(lo.eta as i64, p[2][c]),
-                    B => {
-                        eta_times(d_eta, p[2][c]) + eta_times(lo.eta as i64, sat32(q2 - p2))
-                            - half(q1 - p1)
-                    }
-                    X0 => half(p[0][c] as i64),
-                    DX => half(q[0][c] as i64 - p[0][c] as i64),
-                    Z0 => half(p2),
-                    _ => half(q2 - p2),
-                };
-                // |v| < 4 · 2^29 for every form (|R| ≤ 1, |η| < 3 within a camera's field).
-                sat32(v)
-            })
-        })
-    }
-
     /// The band's forms at normalised ray (n_x, n_y) (Q28), with increments for a step of
     /// n_x by `step` (Q30).
     pub(crate) fn forms(&self, k: usize, nx: i32, ny: i32, step: i32) -> Forms {
@@ -263,16 +230,13 @@ impl<'a, const K: usize> Knots<'a, K> {
         f
     }
 
-    /// [`Self::forms`] written into `out`.
+    /// [`Self::forms`] written into `out`. k is a band (k ≤ len − 2) for every caller:
+    /// the searches start at [`Self::band_of_row`] and move within the bands; a k beyond
+    /// takes the last band's coefficients.
     pub(crate) fn forms_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32, step: i32) {
-        let c = match self.coef.get(k) {
-            Some(c) if k + 1 < self.len => c,
-            _ => {
-                *out = self.forms_of(&self.coefficients(k), nx, ny, step);
-                return;
-            }
-        };
-        *out = self.forms_of(c, nx, ny, step);
+        if let Some(c) = self.coef.get(k.min(self.len.saturating_sub(2))) {
+            *out = self.forms_of(c, nx, ny, step);
+        }
     }
 
     /// The forms of coefficients `c`.
@@ -466,6 +430,36 @@ impl<'a, const K: usize> Knots<'a, K> {
         // |dt| < 1 s < 2^30 ns, α ≤ 2^30: the product is below 2^60.
         lo.time + Duration::from_nanos(round_shift(dt * p.alpha as i64, 30))
     }
+}
+
+/// The form coefficients (Q29) of the band between knots `lo` and `hi`, whose
+/// rotations have the matrices `p` and `q` (Q30, row-major), for n = (n_x, n_y, 1):
+/// A, B, d_x,k, Δd_x, d_z,k, Δd_z.
+fn coefficients(lo: &Knot, hi: &Knot, p: [[i32; 3]; 3], q: [[i32; 3]; 3]) -> [[i32; 3]; 6] {
+    let d_eta = hi.eta as i64 - lo.eta as i64;
+    // η (Q28) · R (Q30) = Q58 → Q29. |η| < 8 and |R| ≤ 1: below 2^61.
+    let eta_times = |e: i64, v: i32| round_shift(e * v as i64, 29);
+    core::array::from_fn(|form| {
+        core::array::from_fn(|c| {
+            let (p1, p2) = (p[1][c] as i64, p[2][c] as i64);
+            let (q1, q2) = (q[1][c] as i64, q[2][c] as i64);
+            // Q30 → Q29 for the plain rows.
+            let half = |v: i64| round_shift(v, 1);
+            let v = match form {
+                A => half(p1) - eta_times(lo.eta as i64, p[2][c]),
+                B => {
+                    eta_times(d_eta, p[2][c]) + eta_times(lo.eta as i64, sat32(q2 - p2))
+                        - half(q1 - p1)
+                }
+                X0 => half(p[0][c] as i64),
+                DX => half(q[0][c] as i64 - p[0][c] as i64),
+                Z0 => half(p2),
+                _ => half(q2 - p2),
+            };
+            // |v| < 4 · 2^29 for every form (|R| ≤ 1, |η| < 3 within a camera's field).
+            sat32(v)
+        })
+    })
 }
 
 /// The rows of the source's breakpoints inside (first, last), with first and last,
