@@ -92,19 +92,7 @@ trait RowSolver {
     fn point(&mut self, i: u16, y: i32, hint: i32) -> Solved;
 }
 
-/// Where a row's points go.
-trait RowOut {
-    /// Stores point i (0 ≤ i < len) as solved.
-    fn solved(&mut self, i: usize, p: &Solved);
-    /// Stores point i as interpolated from usable nodes.
-    fn interpolated(&mut self, i: usize, src: [i32; 2]);
-    /// Point i's source.
-    fn src(&self, i: usize) -> [i32; 2];
-    /// Whether point i may serve as a node.
-    fn usable(&self, i: usize) -> bool;
-}
-
-/// A vertex row of the table.
+/// A vertex row of the table: where a row's points go.
 struct VertexRow<'r> {
     row: &'r mut [Vertex],
     camera: &'r Camera,
@@ -123,7 +111,8 @@ fn edges(camera: &Camera) -> [i32; 2] {
     ]
 }
 
-impl RowOut for VertexRow<'_> {
+impl VertexRow<'_> {
+    /// Stores point i (0 ≤ i < len) as solved.
     fn solved(&mut self, i: usize, p: &Solved) {
         let status = VertexStatus::classify(self.camera, p.src, p.converged, p.in_range);
         self.stats.record(status, p.effort);
@@ -136,6 +125,7 @@ impl RowOut for VertexRow<'_> {
         }
     }
 
+    /// Stores point i as interpolated from usable nodes.
     fn interpolated(&mut self, i: usize, src: [i32; 2]) {
         // Between usable nodes: converged and in range; only the frame is looked at
         // (as `Camera::contains`, in i32).
@@ -157,10 +147,12 @@ impl RowOut for VertexRow<'_> {
         }
     }
 
+    /// Point i's source.
     fn src(&self, i: usize) -> [i32; 2] {
         self.row.get(i).map_or([0; 2], |v| [v.x, v.y])
     }
 
+    /// Whether point i may serve as a node.
     fn usable(&self, i: usize) -> bool {
         self.row
             .get(i)
@@ -186,7 +178,7 @@ const SPREAD: i32 = 1 << 23;
 
 /// Computes the `n` points of row y into `out`: the nodes, then each segment by its
 /// cubic or, where the check fails, point by point.
-fn sparse_row<O: RowOut>(n: usize, y: i32, cell: i32, out: &mut O, solver: &mut impl RowSolver) {
+fn sparse_row(n: usize, y: i32, cell: i32, out: &mut VertexRow<'_>, solver: &mut impl RowSolver) {
     // Cells up to 512 px (a pitch below 2²⁷ Px raw, which bounds the differences
     // below); larger cells are solved point by point.
     let lattice = cell
@@ -215,7 +207,7 @@ fn sparse_row<O: RowOut>(n: usize, y: i32, cell: i32, out: &mut O, solver: &mut 
     }
     // A node serves in a cubic when it is usable and within ±8192 px (Px raw ±2²⁹), so
     // that the differences below fit i32.
-    let node = |out: &mut O, c: usize| -> ([i32; 2], bool) {
+    let node = |out: &mut VertexRow<'_>, c: usize| -> ([i32; 2], bool) {
         let (src, usable) = match usize::try_from(at(c)) {
             Ok(i) => (out.src(i), out.usable(i)),
             Err(_) => (before.src, before.usable()),
