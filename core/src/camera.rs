@@ -394,12 +394,12 @@ impl Camera {
 
     /// Whether a source pixel ([`Px`] raw) lies on the sensor: within the pixel edges
     /// [−0.5, width − 0.5] × [−0.5, height − 0.5].
+    ///
+    /// In i32 (a per-vertex test): a dimension ≤ [`MAX_DIMENSION`] = 2¹³ px is below
+    /// 2²⁹ in Px raw.
     pub fn contains(&self, p: [i32; 2]) -> bool {
-        let half = 1i64 << (PX_FRAC - 1);
-        let inside = |v: i32, n: u16| {
-            let v = v as i64;
-            v >= -half && v <= ((n as i64) << PX_FRAC) - half
-        };
+        let half = 1i32 << (PX_FRAC - 1);
+        let inside = |v: i32, n: u16| v >= -half && v <= ((n as i32) << PX_FRAC) - half;
         inside(p[0], self.width) && inside(p[1], self.height)
     }
 }

@@ -97,18 +97,6 @@ struct VertexRow<'r> {
     row: &'r mut [Vertex],
     camera: &'r Camera,
     stats: &'r mut MeshStats,
-    /// The sensor's pixel edges in Px raw, [x_max, y_max] (−0.5 px is the minimum):
-    /// [`Camera::contains`] in i32 (a dimension ≤ 8192 px is below 2¹⁶ px).
-    edge: [i32; 2],
-}
-
-/// The upper pixel edges of the sensor, W − 0.5 and H − 0.5, in Px raw.
-fn edges(camera: &Camera) -> [i32; 2] {
-    let half = 1i32 << (PX_FRAC - 1);
-    [
-        ((camera.width() as i32) << PX_FRAC) - half,
-        ((camera.height() as i32) << PX_FRAC) - half,
-    ]
 }
 
 impl VertexRow<'_> {
@@ -127,11 +115,8 @@ impl VertexRow<'_> {
 
     /// Stores point i as interpolated from usable nodes.
     fn interpolated(&mut self, i: usize, src: [i32; 2]) {
-        // Between usable nodes: converged and in range; only the frame is looked at
-        // (as `Camera::contains`, in i32).
-        let half = 1i32 << (PX_FRAC - 1);
-        let on = |v: i32, max: i32| v >= -half && v <= max;
-        let status = if on(src[0], self.edge[0]) && on(src[1], self.edge[1]) {
+        // Between usable nodes: converged and in range; only the frame is looked at.
+        let status = if self.camera.contains(src) {
             self.stats.valid += 1;
             VertexStatus::Valid
         } else {
@@ -476,7 +461,6 @@ fn build(
     let cell = (grid.cell as i32) << PX_FRAC;
     let cols = grid.cols as usize;
     let mut stats = MeshStats::default();
-    let edge = edges(camera);
     for j in 0..grid.rows as usize {
         let Some(row) = out.get_mut(j * stride..j * stride + cols) else {
             break;
@@ -485,7 +469,6 @@ fn build(
             row,
             camera,
             stats: &mut stats,
-            edge,
         };
         sparse_row(cols, j as i32 * cell, cell, &mut row, vertices);
     }
@@ -793,7 +776,6 @@ mod tests {
             row: &mut row,
             camera: &cam,
             stats: &mut stats,
-            edge: edges(&cam),
         };
         sparse_row(n, 0, cell, &mut out, &mut solver);
         (row, solver.solved)
