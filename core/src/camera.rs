@@ -299,8 +299,7 @@ impl Camera {
     /// [`Self::lookup_span`].
     pub fn row_time(&self, t_frame: Instant, y: i32) -> Instant {
         let h = self.height as i64;
-        let m = (ROW_TIME_MARGIN as i64) << PX_FRAC;
-        let y = (y as i64).clamp(-m, ((h - 1) << PX_FRAC) + m);
+        let y = self.timed_row(y);
         let rows = match self.direction {
             ReadoutDirection::TopToBottom => y,
             ReadoutDirection::BottomToTop => ((h - 1) << PX_FRAC) - y,
@@ -319,6 +318,14 @@ impl Camera {
         let a = self.row_time(t_frame, -m << PX_FRAC);
         let b = self.row_time(t_frame, (h - 1 + m) << PX_FRAC);
         (a.min(b), a.max(b))
+    }
+
+    /// Row `y` ([`Px`] raw) clamped to the rows [`Self::row_time`] extrapolates to,
+    /// [−[`ROW_TIME_MARGIN`], H − 1 + [`ROW_TIME_MARGIN`]]: rows that clamp alike have
+    /// the same instant.
+    pub fn timed_row(&self, y: i32) -> i64 {
+        let m = (ROW_TIME_MARGIN as i64) << PX_FRAC;
+        (y as i64).clamp(-m, (((self.height as i64) - 1) << PX_FRAC) + m)
     }
 
     /// The instants of the first-read and the last-read rows.

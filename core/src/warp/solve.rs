@@ -226,9 +226,7 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
 /// units moves it by at least one); otherwise by comparing the row times themselves.
 fn same_row_time(camera: &Camera, t_frame: Instant, t_a: Instant, a: i32, b: i32) -> bool {
     let h = camera.height() as i64;
-    let m = (crate::camera::ROW_TIME_MARGIN as i64) << PX_FRAC;
-    let clamp = |y: i32| (y as i64).clamp(-m, ((h - 1) << PX_FRAC) + m);
-    let d = (clamp(a) - clamp(b)).abs();
+    let d = (camera.timed_row(a) - camera.timed_row(b)).abs();
     if d == 0 {
         return true;
     }
