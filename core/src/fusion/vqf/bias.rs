@@ -36,7 +36,7 @@ const ONE_P: i32 = 1 << P_FRAC;
 /// The saturating form for any state. The sample path does not come here: its operands
 /// are far below the bounds (b̂ is clipped to 2^40, innovations are below 2^61 unless a
 /// measurement saturated), and [`BiasKf::project`] and the gain products check that
-/// once and take [`mul_q30_in_range`] instead.
+/// once and take the unchecked `mul_q30_in_range` instead.
 pub fn mul_q30(a: i64, b: i64) -> i64 {
     let hi = a >> 30;
     let lo = (a & ((1 << 30) - 1)) as i32;
