@@ -3,10 +3,10 @@
 //!
 //! Measured (docs/ALGORITHMS.md § Smoother has the table) on the camera's motion (the
 //! strapdown of the bias-corrected gyro, what the warp takes; `fusion::CameraMotion`):
-//! bell at zero lookahead reduces the jitter above 1 Hz by 19.0 dB on hover and −0.9 dB
+//! bell at zero lookahead reduces the jitter above 1 Hz by 19.2 dB on hover and −1.0 dB
 //! on fpv, the offline Gaussian by 35.1 and −0.5 dB, the low-pass by 16.6 and 0.8 dB, all
-//! with 0 crop violations; a lookahead of 3 frames reaches 19.7 and −0.1 dB, 8 frames
-//! 20.5 and 1.0 dB. The issue's 20 dB at zero lookahead is not met: see
+//! with 0 crop violations; a lookahead of 3 frames reaches 19.8 and −0.2 dB, 8 frames
+//! 20.6 and 0.9 dB. The issue's 20 dB at zero lookahead is not met: see
 //! `issue_target_20_db` (ignored) and `fpv_manoeuvres_leave_no_room_for_20_db`.
 
 use gyrowarp_core::camera::ReadoutDirection;
@@ -83,7 +83,7 @@ const BELL: Smoother = Smoother::Bell {
 
 #[test]
 fn bell_removes_the_vibration_and_never_leaves_the_frame() {
-    for (scen, min_db) in [(Scenario::Hover, 18.5), (Scenario::Fpv, -2.0)] {
+    for (scen, min_db) in [(Scenario::Hover, 18.75), (Scenario::Fpv, -2.0)] {
         let ds = dataset(scen);
         let bell = measure(&ds, BELL);
         let gauss = measure(&ds, Smoother::Gaussian { sigma: 0.5 });
@@ -119,12 +119,12 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
     }
 }
 
-/// The issue's target. Not met by the causal filter on hover (19.0 dB; it was 19.9 dB
+/// The issue's target. Not met by the causal filter on hover (19.2 dB; it was 19.9 dB
 /// when the timeline held Mahony's attitude, whose accelerometer corrections added
 /// high-frequency rotation to the raw path that the filter then removed) — its residual
 /// is mostly the 1–2 Hz part of the yaw turns, which it cannot smooth without lagging out
 /// of the 10 % margin — nor by any smoother on fpv (manoeuvres above 1 Hz,
-/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 11.1–19.0 dB
+/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 12.0–24.8 dB
 /// (`hover_on_other_seeds`).
 #[test]
 #[ignore]

@@ -71,7 +71,7 @@ pub struct BellParams {
     /// Halvings of the guarantee's search along slerp(v, p), 1..=30 (default 12:
     /// f to 1/4096 of the way).
     pub search_steps: u8,
-    /// α is clamped to [alpha_min, alpha_max] (default [3/8, 63/64]).
+    /// α is clamped to [alpha_min, alpha_max] (default [1/2, 5/8]).
     pub alpha_min: Q30,
     /// See `alpha_min`.
     pub alpha_max: Q30,
@@ -93,8 +93,8 @@ impl BellParams {
             damping: Q30::from_bits(7 << 27),
             beta: 1,
             search_steps: 12,
-            alpha_min: Q30::from_bits(3 << 27),
-            alpha_max: Q30::from_bits(63 << 24),
+            alpha_min: Q30::from_bits(1 << 29),
+            alpha_max: Q30::from_bits(5 << 27),
             velocity_frames: 4,
             velocity_samples: 8,
             horizon: HorizonLock::Off,

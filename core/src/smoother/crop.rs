@@ -57,12 +57,12 @@ pub struct CropParams {
 }
 
 impl CropParams {
-    /// Defaults for margin `m` (Q30): padding 1/32 of the margin, 33 rows (32 strips),
+    /// Defaults for margin `m` (Q30): padding 1/64 of the margin, 33 rows (32 strips),
     /// 9 columns, a guard of 1/4 px.
     pub const fn with_margin(margin: Q30) -> Self {
         Self {
             margin,
-            padding: Q30::from_bits(1 << 25),
+            padding: Q30::from_bits(1 << 24),
             rows: 33,
             columns: 9,
             guard: 1 << (PX_FRAC - 2),

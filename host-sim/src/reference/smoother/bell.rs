@@ -13,8 +13,8 @@ use super::{Orientation, Status};
 use crate::reference::timeline::{slerp, TimelineError};
 use crate::reference::warp::RefCamera;
 
-/// Parameters (the core's defaults: d = 7/8, β = 1, α ∈ [3/8, 63/64], the velocity
-/// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/32 of the
+/// Parameters (the core's defaults: d = 7/8, β = 1, α ∈ [1/2, 5/8], the velocity
+/// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/64 of the
 /// margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefBellParams {
@@ -48,8 +48,8 @@ impl RefBellParams {
             beta: 1,
             search_steps: 12,
             horizon: Horizon::Off,
-            alpha_min: 0.375,
-            alpha_max: 63.0 / 64.0,
+            alpha_min: 0.5,
+            alpha_max: 0.625,
             velocity_frames: 4,
             velocity_samples: 8,
         }

@@ -24,11 +24,11 @@ pub struct RefCropParams {
 }
 
 impl RefCropParams {
-    /// The core's defaults for margin `m`: padding 1/32, 33 rows, 9 columns, guard 1/4 px.
+    /// The core's defaults for margin `m`: padding 1/64, 33 rows, 9 columns, guard 1/4 px.
     pub fn with_margin(margin: f64) -> Self {
         Self {
             margin,
-            padding: 0.03125,
+            padding: 0.015625,
             rows: 33,
             columns: 9,
             guard: 0.25,
