@@ -3,11 +3,12 @@
 //!
 //! Measured (docs/ALGORITHMS.md § Smoother has the table) on the camera's motion (the
 //! strapdown of the bias-corrected gyro, what the warp takes; `fusion::CameraMotion`):
-//! bell at zero lookahead reduces the jitter above 1 Hz by 19.2 dB on hover and −1.0 dB
+//! bell at zero lookahead reduces the jitter above 1 Hz by 20.2 dB on hover and −1.0 dB
 //! on fpv, the offline Gaussian by 35.1 and −0.5 dB, the low-pass by 16.6 and 0.8 dB, all
-//! with 0 crop violations; a lookahead of 3 frames reaches 19.8 and −0.2 dB, 8 frames
-//! 20.6 and 0.9 dB. The issue's 20 dB at zero lookahead is not met: see
-//! `issue_target_20_db` (ignored) and `fpv_manoeuvres_leave_no_room_for_20_db`.
+//! with 0 crop violations; a lookahead of 3 frames reaches 20.8 and −0.2 dB, 8 frames
+//! 21.5 and 0.9 dB. The issue's 20 dB at zero lookahead is met on hover (seed 0; not on
+//! every seed: `hover_on_other_seeds`) and not on fpv: see `issue_target_20_db_on_fpv`
+//! (ignored) and `fpv_manoeuvres_leave_no_room_for_20_db`.
 
 use gyrowarp_core::camera::ReadoutDirection;
 use gyrowarp_core::math::Quat;
@@ -83,7 +84,7 @@ const BELL: Smoother = Smoother::Bell {
 
 #[test]
 fn bell_removes_the_vibration_and_never_leaves_the_frame() {
-    for (scen, min_db) in [(Scenario::Hover, 18.75), (Scenario::Fpv, -2.0)] {
+    for (scen, min_db) in [(Scenario::Hover, 20.0), (Scenario::Fpv, -2.0)] {
         let ds = dataset(scen);
         let bell = measure(&ds, BELL);
         let gauss = measure(&ds, Smoother::Gaussian { sigma: 0.5 });
@@ -119,20 +120,15 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
     }
 }
 
-/// The issue's target. Not met by the causal filter on hover (19.2 dB; it was 19.9 dB
-/// when the timeline held Mahony's attitude, whose accelerometer corrections added
-/// high-frequency rotation to the raw path that the filter then removed) — its residual
-/// is mostly the 1–2 Hz part of the yaw turns, which it cannot smooth without lagging out
-/// of the 10 % margin — nor by any smoother on fpv (manoeuvres above 1 Hz,
-/// `fpv_manoeuvres_leave_no_room_for_20_db`). Hover on seeds 1–3: 12.0–24.8 dB
-/// (`hover_on_other_seeds`).
+/// The issue's target on fpv: not met by any smoother (manoeuvres above 1 Hz,
+/// `fpv_manoeuvres_leave_no_room_for_20_db`). On hover seed 0 it is met (20.2 dB,
+/// asserted in `bell_removes_the_vibration_and_never_leaves_the_frame`); on hover seeds
+/// 1–3 bell reads 14.3, 25.5 and 12.6 dB (`hover_on_other_seeds`).
 #[test]
 #[ignore]
-fn issue_target_20_db() {
-    for scen in [Scenario::Hover, Scenario::Fpv] {
-        let m = measure(&dataset(scen), BELL);
-        assert!(m.jitter_reduction_db >= 20.0, "{scen}: {m:?}");
-    }
+fn issue_target_20_db_on_fpv() {
+    let m = measure(&dataset(Scenario::Fpv), BELL);
+    assert!(m.jitter_reduction_db >= 20.0, "fpv: {m:?}");
 }
 
 /// The same hover numbers on other seeds (not asserted: a record of how much the seed-0
@@ -258,8 +254,8 @@ fn fpv_manoeuvres_leave_no_room_for_20_db() {
         println!(
             "fpv: zero-phase low-pass of the camera's velocity, sigma {sigma_s} s: {db:.1} dB, up to {worst:.0} deg from the camera, {beyond} of 899 frames beyond {ROOM_DEG} deg"
         );
-        // Measured: σ 0.1, 0.2, 0.3 s give 3.5, 11.8, 23.1 dB and leave the camera by up
-        // to 12°, 34°, 55° (34, 280, 451 frames beyond the crop's room): the one that
+        // Measured: σ 0.1, 0.2, 0.3 s give 3.5, 11.8, 23.0 dB and leave the camera by up
+        // to 12°, 34°, 56° (33, 280, 442 frames beyond the crop's room): the one that
         // reaches 20 dB needs far more room than the crop has, on half the frames.
         if db >= 20.0 {
             reached = true;

@@ -11,7 +11,7 @@
 //! v̂_k  = v_{k−1} ⊗ Δv_{k−1}                              prediction
 //! ω    = protrusion of the crop of v̂_k into the outer band (0 inside the inner region)
 //! Δv_k = slerp(I, Δv_{k−1}, d)                if ω = 0   (decay: the tripod feel)
-//!      = slerp(Δp_k, Δv_{k−1}, α), α = clamp(1 − min(ω, 1)^β, α_min, α_max)  otherwise
+//!      = slerp(Δp_k, Δv_{k−1}, α), α = α_max − (α_max − α_min) min(ω, 1)^β  otherwise
 //! v_k  = horizon(v_{k−1} ⊗ Δv_k)                          (horizon lock, when on)
 //! guarantee: if the crop of v_k does not fit in the frame (less the guard),
 //!      v_k = slerp(v_k, p_k, f) with the smallest f ∈ (0, 1] that fits on the grid of
@@ -66,14 +66,15 @@ pub struct BellParams {
     /// d: the per-frame decay of the virtual velocity inside the inner region, [0, 1]
     /// (default 7/8).
     pub damping: Q30,
-    /// β: α = 1 − ω^β, 1..=8 (default 1).
+    /// β: α = α_max − (α_max − α_min) ω^β, 1..=8 (default 1; with α_min = 0 and
+    /// α_max = 1 it is Bell et al.'s α = 1 − ω^β).
     pub beta: u8,
     /// Halvings of the guarantee's search along slerp(v, p), 1..=30 (default 12:
     /// f to 1/4096 of the way).
     pub search_steps: u8,
-    /// α is clamped to [alpha_min, alpha_max] (default [1/2, 5/8]).
+    /// α at ω = 1, the crop on the frame edge (default 1/2).
     pub alpha_min: Q30,
-    /// See `alpha_min`.
+    /// α as the crop leaves the inner region, ω → 0 (default 3/4).
     pub alpha_max: Q30,
     /// n: the physical velocity is the slope over the last n frame intervals,
     /// T = t_k − t_{k−1}, 1..=8 (default 4).
@@ -94,7 +95,7 @@ impl BellParams {
             beta: 1,
             search_steps: 12,
             alpha_min: Q30::from_bits(1 << 29),
-            alpha_max: Q30::from_bits(5 << 27),
+            alpha_max: Q30::from_bits(3 << 28),
             velocity_frames: 4,
             velocity_samples: 8,
             horizon: HorizonLock::Off,
@@ -288,10 +289,14 @@ impl Bell {
                 for _ in 1..self.params.beta {
                     pw = mul_q30(pw, w);
                 }
-                let alpha = (ONE - pw).clamp(
+                // Bell's α = 1 − ω^β mapped onto [α_min, α_max]: α_max − (α_max − α_min) ω^β.
+                // 0 ≤ α_max − α_min ≤ 1 (checked) and ω^β ∈ [0, 1]: the product is at most
+                // α_max − α_min, so α stays in [α_min, α_max].
+                let (lo, hi) = (
                     self.params.alpha_min.to_bits(),
                     self.params.alpha_max.to_bits(),
                 );
+                let alpha = hi - mul_q30(hi - lo, pw);
                 (dp.slerp(dv_prev, Q30::from_bits(alpha)), protrusion, alpha)
             }
         };

@@ -13,7 +13,7 @@ use super::{Orientation, Status};
 use crate::reference::timeline::{slerp, TimelineError};
 use crate::reference::warp::RefCamera;
 
-/// Parameters (the core's defaults: d = 7/8, β = 1, α ∈ [1/2, 5/8], the velocity
+/// Parameters (the core's defaults: d = 7/8, β = 1, α from 3/4 (ω → 0) to 1/2 (ω = 1), the velocity
 /// fitted to 8 orientations over 4 frame intervals, 12 halvings; padding 1/64 of the
 /// margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,9 +33,9 @@ pub struct RefBellParams {
     pub velocity_frames: u32,
     /// m: orientations the slope is fitted to, 2..=16 (2: the n-interval mean).
     pub velocity_samples: u32,
-    /// α is clamped to [alpha_min, alpha_max].
+    /// α at ω = 1 (α = α_max − (α_max − α_min) ω^β).
     pub alpha_min: f64,
-    /// See `alpha_min`.
+    /// α as ω → 0.
     pub alpha_max: f64,
 }
 
@@ -49,7 +49,7 @@ impl RefBellParams {
             search_steps: 12,
             horizon: Horizon::Off,
             alpha_min: 0.5,
-            alpha_max: 0.625,
+            alpha_max: 0.75,
             velocity_frames: 4,
             velocity_samples: 8,
         }
@@ -241,8 +241,8 @@ impl RefBell {
                 (slerp(&id, &dv_prev, d), 0.0, d)
             } else {
                 let w = e.protrusion.min(1.0);
-                let alpha = (1.0 - w.powi(self.params.beta as i32))
-                    .clamp(self.params.alpha_min, self.params.alpha_max);
+                let (lo, hi) = (self.params.alpha_min, self.params.alpha_max);
+                let alpha = hi - (hi - lo) * w.powi(self.params.beta as i32);
                 (slerp(&dp, &dv_prev, alpha), e.protrusion, alpha)
             }
         };
