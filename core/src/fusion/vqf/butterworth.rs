@@ -52,21 +52,64 @@ impl Butterworth {
     /// (0 < b₀ ≤ 1/4, 0 < α ≤ 2).
     #[inline(always)]
     pub fn step(&mut self, x: i32, b0: Coef, alpha: Coef) -> i64 {
+        self.step_by(x, |a| b0.scale(a), |a| alpha.scale(a))
+    }
+
+    /// [`Butterworth::step`] with the two coefficient products given as functions
+    /// (`Coef::scale` or, on a 64-bit host, the same value by [`step_all`]'s wide form).
+    #[inline(always)]
+    fn step_by(&mut self, x: i32, b0: impl Fn(i64) -> i64, alpha: impl Fn(i64) -> i64) -> i64 {
         // Bounds, which make every operation below exact (no saturation needed): the
         // guarded inputs are below 2^51; the filter is stable with a peak gain of 1.043
         // (the overshoot of its step response), so |y| < 2^51.1 and |v| < 2^52; the
-        // bracket is then below 2^55, and each product term below 2^53. One clamp of v
-        // keeps the bounds true even for a corrupted state.
+        // bracket is then below 2^55, and each product term below 2^53. The clamps of v
+        // (±2^53) and y (±2^54) keep the bounds true even for a corrupted state.
         let g = |v: i32| (v as i64) << GUARD;
         let y2 = self.y1 - self.v1;
         let bracket = g(x) + 2 * g(self.x1) + g(self.x2) - 4 * y2;
-        let d = b0.scale(bracket) - alpha.scale(self.v1);
-        self.v1 = (self.v1 + d).clamp(-(1 << 53), 1 << 53);
-        self.y1 = (self.y1 + self.v1).clamp(-(1 << 54), 1 << 54);
+        let d = b0(bracket) - alpha(self.v1);
+        // Whatever the state within the clamps: |y2| < 2^55, |bracket| < 2^58, |d| <
+        // 2^58 (b₀ < 1, α ≤ 2), so v and y below are plain sums. The clamps are tested together (a
+        // left-open range test of each, one branch) and applied only outside: the same
+        // values as clamping both at every step.
+        let v = self.v1 + d;
+        let y = self.y1 + v;
+        let in_v = (v + (1 << 53)) as u64; // < 2^54 ⟺ −2^53 ≤ v < 2^53
+        let in_y = ((y + (1 << 54)) as u64) >> 1; // < 2^54 ⟺ −2^54 ≤ y < 2^54
+        if (in_v | in_y) < 1 << 54 {
+            self.v1 = v;
+            self.y1 = y;
+        } else {
+            self.v1 = v.clamp(-(1 << 53), 1 << 53);
+            self.y1 = (self.y1 + self.v1).clamp(-(1 << 54), 1 << 54);
+        }
         self.x2 = self.x1;
         self.x1 = x;
         self.y1
     }
+}
+
+/// [`Butterworth::step`] of each channel of `f` with its input `x[i]`, all with the same
+/// coefficients: on a 64-bit host their form is tested once for all of them.
+#[inline(always)]
+pub fn step_all<const N: usize>(
+    f: &mut [Butterworth; N],
+    x: [i32; N],
+    b0: Coef,
+    alpha: Coef,
+) -> [i64; N] {
+    let mut y = [0i64; N];
+    #[cfg(target_pointer_width = "64")]
+    if let (Some(b), Some(a)) = (b0.wide(), alpha.wide()) {
+        for i in 0..N {
+            y[i] = f[i].step_by(x[i], |v| b.scale(v), |v| a.scale(v));
+        }
+        return y;
+    }
+    for i in 0..N {
+        y[i] = f[i].step(x[i], b0, alpha);
+    }
+    y
 }
 
 /// round(x / 2^s) of an i128 to i64, saturating.

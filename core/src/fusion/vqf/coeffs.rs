@@ -95,6 +95,25 @@ pub struct Coef {
     round: u64,
 }
 
+/// A [`Coef`] in the 64-bit host's form M / 2⁶⁴ (M = m·2^(64−e) < 2⁶³) with its rounding
+/// term (2⁶³, or 0 for e = 32): [`Wide::scale`] is [`Coef::scale`] bit for bit.
+#[cfg(target_pointer_width = "64")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wide {
+    m: i64,
+    round: u64,
+}
+
+#[cfg(target_pointer_width = "64")]
+impl Wide {
+    /// ⌊(a·M + round)/2⁶⁴⌋: one 64 × 64 → 128-bit multiply and an add with carry (no
+    /// overflow: |a·M| < 2¹²⁶).
+    #[inline(always)]
+    pub fn scale(self, a: i64) -> i64 {
+        ((a as i128 * self.m as i128 + self.round as i128) >> 64) as i64
+    }
+}
+
 impl Coef {
     /// The nearest coefficient to `x` > 0 (zero for x ≤ 0 or NaN): x is doubled until it
     /// reaches 2³⁰ (exact in f64), then rounded.
@@ -176,11 +195,21 @@ impl Coef {
     #[cfg(target_pointer_width = "64")]
     #[inline(always)]
     pub fn scale_wide(self, a: i64) -> i64 {
-        if self.wide != 0 {
-            ((a as i128 * self.wide as i128 + self.round as i128) >> 64) as i64
-        } else {
-            Self::scale_other(self.m, self.e, a)
+        match self.wide() {
+            Some(w) => w.scale(a),
+            None => Self::scale_other(self.m, self.e, a),
         }
+    }
+
+    /// The wide form M / 2⁶⁴ when the exponent allows it (32 ≤ e ≤ 64), so that a caller
+    /// scaling many states by one coefficient tests the form once.
+    #[cfg(target_pointer_width = "64")]
+    #[inline(always)]
+    pub fn wide(self) -> Option<Wide> {
+        (self.wide != 0).then_some(Wide {
+            m: self.wide,
+            round: self.round,
+        })
     }
 
     /// The split form out of line: the exponents it serves here (the pass-through

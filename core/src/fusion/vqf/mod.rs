@@ -35,7 +35,7 @@ use super::driver::{Correction, Fusion, FusionParams};
 use super::{FusionError, OrientationFilter, Update};
 use crate::math::wide::mul_i32_u32;
 use bias::{BiasKf, BIAS_FRAC, P_FRAC};
-use butterworth::{Butterworth, GUARD};
+use butterworth::{step_all, Butterworth, GUARD};
 use heading::{Heading, HeadingCoeffs};
 use rest::{RestCoeffs, RestDetector};
 
@@ -376,20 +376,13 @@ impl VqfState {
         self.bias_started = true;
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
         let rb = [0, 1].map(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
-        for i in 0..6 {
-            let x = r[i / 3][i % 3];
-            if first {
-                self.r_lp[i] = Butterworth::steady(x);
-            } else {
-                self.r_lp[i].step(x, c.acc_b0, c.acc_alpha);
-            }
-        }
-        for i in 0..2 {
-            if first {
-                self.rb_lp[i] = Butterworth::steady(rb[i]);
-            } else {
-                self.rb_lp[i].step(rb[i], c.acc_b0, c.acc_alpha);
-            }
+        let r6 = [r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2]];
+        if first {
+            self.r_lp = r6.map(Butterworth::steady);
+            self.rb_lp = rb.map(Butterworth::steady);
+        } else {
+            step_all(&mut self.r_lp, r6, c.acc_b0, c.acc_alpha);
+            step_all(&mut self.rb_lp, rb, c.acc_b0, c.acc_alpha);
         }
         self.kf.predict(c.v);
         if self.at_rest && flags.rest_bias {
@@ -454,13 +447,7 @@ impl VqfState {
         let q_g = self.q_a.conj().mul(q_pred);
         let a_i = q_g.rotate(a).to_bits();
         let lp = match self.acc_lp.as_mut() {
-            Some(f) => {
-                let mut y = [0i64; 3];
-                for i in 0..3 {
-                    y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
-                }
-                y
-            }
+            Some(f) => step_all(f, a_i, c.acc_b0, c.acc_alpha),
             None => {
                 self.acc_lp = Some(a_i.map(Butterworth::steady));
                 a_i.map(|v| (v as i64) << GUARD)

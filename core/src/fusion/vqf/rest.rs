@@ -8,7 +8,7 @@
 
 use crate::math::{Accel, Rate, Vec3};
 
-use super::butterworth::{Butterworth, GUARD};
+use super::butterworth::{step_all, Butterworth, GUARD};
 use super::coeffs::Coef;
 use crate::math::wide::mul_u32;
 
@@ -40,9 +40,10 @@ pub struct RestCoeffs {
 }
 
 fn step3(f: &mut [Butterworth; 3], x: [i32; 3], c: &RestCoeffs) -> u64 {
+    let y = step_all(f, x, c.b0, c.alpha);
     let mut d2 = 0u64;
     for i in 0..3 {
-        let y = f[i].step(x[i], c.b0, c.alpha);
+        let y = y[i];
         // |x − y| in raw units: < 2^32, so each square < 2^64 / 4 (three fit).
         // |y| < 2^51.1 (the filter's bound), so the rounding add cannot overflow.
         let d = (x[i] as i64 - ((y + (1 << (GUARD - 1))) >> GUARD))
