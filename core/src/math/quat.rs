@@ -188,9 +188,12 @@ impl Quat {
         let [w, x, y, z] = self.to_bits();
         let m = mul_i32;
         // Entries: 1 − 2(a² + b²) or 2(ab ± cd); products in Q60 (sums of two < 2^62 by
-        // the unit norm), shifted by 29 for the 2.
-        let d = |p: i64| sat32((p + (1 << 28)) >> 29);
-        let one = |p: i64| sat32(ONE_Q30 - ((p + (1 << 28)) >> 29));
+        // the unit norm), shifted by 29 for the 2. No clamp (as in `up_in_body`):
+        // 2|ab ± cd| ≤ |q|² and 0 ≤ 2(a² + b²) ≤ 2|q|², with |q|² ≤ 1 + 2⁻¹⁶ (every
+        // operation keeps it within a few units of 2⁻³⁰ of 1), so every entry is within
+        // [−1 − 2⁻¹⁵, 1 + 2⁻¹⁶] (Q30) and fits i32.
+        let d = |p: i64| ((p + (1 << 28)) >> 29) as i32;
+        let one = |p: i64| (ONE_Q30 - ((p + (1 << 28)) >> 29)) as i32;
         Mat3::from_bits([
             [
                 one(m(y, y) + m(z, z)),

@@ -22,7 +22,9 @@
 //! values with a split 64 × 32 product. The reciprocal 1/s is formed once per row to 31 significant
 //! bits by one u64 division of the normalised s.
 
-use crate::math::wide::{mul_i32, mul_i32_u32, mul_u32};
+#[cfg(not(target_pointer_width = "64"))]
+use crate::math::wide::mul_i32_u32;
+use crate::math::wide::{mul_i32, mul_u32};
 
 /// Fraction bits of b̂ (Rate Q25 + 20 guard bits).
 pub const BIAS_FRAC: u32 = 45;
@@ -185,17 +187,29 @@ impl BiasKf {
         };
         let m = recip_q30(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
-        let mut k = [0i32; 3];
-        for (ki, &gi) in k.iter_mut().zip(&g) {
-            let q = mul_i32_u32(gi, m as u32); // m ≤ 2^31: |q| < 2^62
-            let q = if shift >= 63 {
+        let mut q = [0i64; 3];
+        for (qi, &gi) in q.iter_mut().zip(&g) {
+            // m ≤ 2^31: |g·m| < 2^62. On a 64-bit host one i64 product (m fits i64),
+            // elsewhere the 32 × 32-bit one.
+            #[cfg(target_pointer_width = "64")]
+            let p = gi as i64 * m;
+            #[cfg(not(target_pointer_width = "64"))]
+            let p = mul_i32_u32(gi, m as u32);
+            *qi = if shift >= 63 {
                 0
             } else {
-                (q + (1 << (shift - 1))) >> shift
+                (p + (1 << (shift - 1))) >> shift
             };
-            // Gains of unit rows are below 1; ±2 bounds any state.
-            *ki = q.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32;
         }
+        // Gains of unit rows are below 1; ±2 bounds any state: k = clamp(q, −2^31,
+        // 2^31 − 1). Each q + 2^31 read unsigned is below 2^32 exactly when q is within
+        // those bounds, so one test of their bitwise or tells that no clamp bites.
+        let k = if ((q[0] + (1 << 31)) | (q[1] + (1 << 31)) | (q[2] + (1 << 31))) as u64 >> 32 == 0
+        {
+            q.map(|v| v as i32)
+        } else {
+            q.map(|v| v.clamp(-(2 << 29) * 2, (2 << 29) * 2 - 1) as i32)
+        };
         if r != 0 {
             // The innovation is far below 2^61 unless a measurement saturated.
             let fits = r.unsigned_abs() < 1 << 61;
@@ -208,15 +222,21 @@ impl BiasKf {
                 self.b[i] = self.b[i].saturating_add(d);
             }
         }
-        for i in 0..3 {
-            for j in i..3 {
-                // |k|, |g| < 2^31: the product < 2^62.
-                let d = (mul_i32(k[i], g[j]) + (1 << 29)) >> 30;
-                let v = (self.p[i][j] as i64 - d).clamp(-(ONE_P as i64), ONE_P as i64) as i32;
-                self.p[i][j] = v;
-                self.p[j][i] = v;
-            }
-        }
+        // p −= k gᵀ on the upper triangle (p stays symmetric), each entry clamped to ±1.
+        // |k|, |g| < 2^31: each product < 2^62, the rounded d and p − d below 2^33.
+        let e =
+            |i: usize, j: usize| self.p[i][j] as i64 - ((mul_i32(k[i], g[j]) + (1 << 29)) >> 30);
+        let v = [e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2)];
+        // v + 2^30 read unsigned is below 2^31 exactly when −1 ≤ v < 1 (Q30): one test of
+        // the six or'ed tells that no clamp bites (v = 1 itself takes the clamp, which
+        // leaves it unchanged).
+        let or = v.iter().fold(0i64, |a, &x| a | (x + ONE_P as i64));
+        let v = if (or as u64) < 1 << 31 {
+            v.map(|x| x as i32)
+        } else {
+            v.map(|x| x.clamp(-(ONE_P as i64), ONE_P as i64) as i32)
+        };
+        self.p = [[v[0], v[1], v[2]], [v[1], v[3], v[4]], [v[2], v[4], v[5]]];
     }
 
     /// Clamps each component of b̂ to ±`clip` (Q45).
