@@ -170,6 +170,24 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
     } else {
         x << (-shift) as u32
     };
+    let y = inv_sqrt_u(u);
+    // x = u · 2^(shift − frac + 30)... in real terms: value(x) = u_real · 2^(shift+30−frac)
+    // with u_real = u / 2^30, so 1/√x = (1/√u_real) · 2^(−(shift + 30 − frac)/2).
+    let exp2 = shift + 30 - frac as i32; // even by construction when frac is even
+    if exp2 & 1 == 0 {
+        Some((sat32(y), -exp2 / 2))
+    } else {
+        // Odd exponent (odd `frac`): fold one factor 1/√2 into the mantissa.
+        const INV_SQRT2_Q30: i64 = 759_250_125; // 2^30/√2
+        let m = round_shift(y * INV_SQRT2_Q30, 30);
+        Some((sat32(m), -(exp2 - 1) / 2))
+    }
+}
+
+/// 1/√(u/2³⁰) in Q30 for u in [2³⁰, 2³²] (Q30, a value in [1, 4]): [`inv_sqrt`]'s seed
+/// and its three Newton steps.
+#[inline(always)]
+fn inv_sqrt_u(u: i64) -> i64 {
     // After rounding u may reach exactly 2^32 (= 4.0); clamp just below to stay in range.
     let u = if u >= 4 << 30 { (4 << 30) - 1 } else { u };
     // Cell i = (u − 1)·8 and the position inside it (27 fraction bits).
@@ -195,17 +213,43 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
         y = (m(y, three - t) + (1 << 30)) >> 31;
         i += 1;
     }
-    // x = u · 2^(shift − frac + 30)... in real terms: value(x) = u_real · 2^(shift+30−frac)
-    // with u_real = u / 2^30, so 1/√x = (1/√u_real) · 2^(−(shift + 30 − frac)/2).
-    let exp2 = shift + 30 - frac as i32; // even by construction when frac is even
-    if exp2 & 1 == 0 {
-        Some((sat32(y), -exp2 / 2))
+    y
+}
+
+/// [`inv_sqrt`]`(n, 60)` bit for bit for a sum of squares of block-normalised components,
+/// n ∈ [2⁵⁸, 2⁶²] (a value in [1/4, 4]), as (y, s) with s = 30 − e ∈ {29, 30, 31}:
+/// c/√n in Q30 is round(c·y / 2^s) — what [`scale_all_by`] forms from (y, e). In that
+/// range inv_sqrt's even shift from the leading one is 28 (n < 2⁶⁰), 30 (n < 2⁶²) or 32
+/// (n = 2⁶²), so it takes three comparisons instead of the general normalisation and the
+/// parity fix-up of the exponent. `None` outside the range.
+#[inline(always)]
+pub(crate) fn inv_sqrt_sum60(n: i64) -> Option<(i32, u32)> {
+    let (shift, s) = if n < 1 << 58 {
+        return None;
+    } else if n < 1 << 60 {
+        (28, 29)
+    } else if n < 1 << 62 {
+        (30, 30)
+    } else if n == 1 << 62 {
+        (32, 31)
     } else {
-        // Odd exponent (odd `frac`): fold one factor 1/√2 into the mantissa.
-        const INV_SQRT2_Q30: i64 = 759_250_125; // 2^30/√2
-        let m = round_shift(y * INV_SQRT2_Q30, 30);
-        Some((sat32(m), -(exp2 - 1) / 2))
-    }
+        return None;
+    };
+    // inv_sqrt's rounded shift (n ≤ 2^62: the rounding add cannot overflow), a value in
+    // [2^30, 2^32].
+    let y = inv_sqrt_u((n + (1 << (shift - 1))) >> shift);
+    Some((sat32(y), s))
+}
+
+/// Normalises raw components `c` (|c| ≤ 2³⁰, at least one of them ≥ 2²⁹ in magnitude)
+/// by their sum of squares `n`: [`scale_all_by`] with [`inv_sqrt`]`(n, 60)`, bit for
+/// bit, by [`inv_sqrt_sum60`]. No clamp: y is 1/√(n/2⁶⁰) to a few 10⁻⁹ relative and
+/// |c| ≤ √n, so each |c·y/2^s| ≤ 2³⁰(1 + 10⁻⁸) + 1 fits i32 (and |c·y| < 2⁶² the
+/// rounding add).
+#[inline(always)]
+pub(crate) fn normalize_by_sum60<const N: usize>(c: [i64; N], n: i64) -> Option<[i32; N]> {
+    let (y, s) = inv_sqrt_sum60(n)?;
+    Some(c.map(|c| ((mul_i32(c as i32, y) + (1 << (s - 1))) >> s) as i32))
 }
 
 /// 1/√(n/2⁶⁰) for n in [2⁵⁸, 2⁶²) (a sum of squares of block-normalised components, a
@@ -259,6 +303,7 @@ const fn round_shift_or_id(x: i64, s: u32) -> i64 {
 /// squares is a value in [1/4, 4], so 1/√ ∈ [1/2, 2]: the shift is formed once and each
 /// component is one 32 × 32-bit product and a rounding shift. The components are raw
 /// values of at most 2³⁰ in magnitude (|c·m| < 2⁶¹: the rounding add is safe).
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn scale_all_by<const N: usize>(c: [i64; N], m: i32, e: i32) -> [i32; N] {
     let s = (30 - e).clamp(1, 62) as u32;
@@ -330,6 +375,35 @@ mod tests {
         }
         assert_eq!(inv_sqrt(0, 30), None);
         assert_eq!(inv_sqrt(-5, 30), None);
+    }
+
+    #[test]
+    fn the_sum_form_is_inv_sqrt_bit_for_bit() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut ns = vec![
+            1i64 << 58,
+            (1 << 58) + 1,
+            (1 << 60) - 1,
+            1 << 60,
+            (1 << 62) - 1,
+            1 << 62,
+        ];
+        for _ in 0..20_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            ns.push((1 << 58) + (x % (15 << 58)) as i64);
+        }
+        for &n in &ns {
+            let (m, e) = inv_sqrt(n, 60).unwrap();
+            assert_eq!(inv_sqrt_sum60(n), Some((m, (30 - e) as u32)), "{n}");
+            // Components of at most √n (and 2^30), as the callers' are.
+            let r = |d: i64| (n / d).isqrt();
+            let c = [r(4), -r(4) + 12_345, -r(2)];
+            assert_eq!(normalize_by_sum60(c, n), Some(scale_all_by(c, m, e)), "{n}");
+        }
+        assert_eq!(inv_sqrt_sum60((1 << 58) - 1), None);
+        assert_eq!(inv_sqrt_sum60((1 << 62) + 1), None);
     }
 
     #[test]

@@ -470,9 +470,8 @@ impl Quat {
         // |b| ≤ 2^30: Σb² ≤ 2^62, four 32 × 32-bit squares.
         let sq = |c: i64| mul_i32(c as i32, c as i32);
         let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);
-        let (mant, e) = super::q::inv_sqrt(n, 60)?;
         // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4].
-        let r = super::q::scale_all_by(b, mant, e);
+        let r = super::q::normalize_by_sum60(b, n)?;
         Some(Self {
             w: r[0],
             x: r[1],

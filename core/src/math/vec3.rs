@@ -197,9 +197,8 @@ pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     // |b| ≤ 2^30 fits i32: three 32 × 32-bit squares.
     let sq = |c: i64| mul_i32(c as i32, c as i32);
     let n = sq(b[0]) + sq(b[1]) + sq(b[2]);
-    let (mant, e) = super::q::inv_sqrt(n, 60)?;
     // Σb² ∈ [2^58, 3·2^60] is a value in [1/4, 3].
-    Some(super::q::scale_all_by(b, mant, e))
+    super::q::normalize_by_sum60(b, n)
 }
 
 #[cfg(test)]
