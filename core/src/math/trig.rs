@@ -138,6 +138,45 @@ pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
     (base + z).clamp(-PI_Q30 + 1, PI_Q30)
 }
 
+/// One branchless CORDIC step i on (x, y, z): [`atan2_q30_branchless`]'s loop body.
+#[inline(always)]
+fn cordic_step(s: &mut (i64, i64, i64), i: usize) {
+    let (dx, dy) = (s.1 >> i, s.0 >> i);
+    let t = (s.1 - 1) >> 63;
+    s.0 += (dx ^ t) - t;
+    s.1 -= (dy ^ t) - t;
+    s.2 += (ATAN_TABLE[i] ^ t) - t;
+}
+
+/// The steps 0…30 of two CORDICs, interleaved and unrolled (`i` a literal in each).
+macro_rules! cordic_pair_steps {
+    ($a:ident, $b:ident; $($i:literal)*) => {
+        $(
+            cordic_step(&mut $a, $i);
+            cordic_step(&mut $b, $i);
+        )*
+    };
+}
+
+/// ([`atan2_q30`]`(ya, xa)`, [`atan2_q30`]`(yb, xb)`) bit for bit. On a 64-bit host
+/// the two branchless CORDICs run side by side, unrolled: the same additions in the same
+/// order as [`atan2_q30_branchless`] for each, without the loop's counter and table
+/// index, and the two dependency chains (each step waits for the sign of the last y)
+/// overlap on a pipelined core. Elsewhere two calls.
+pub fn atan2_q30_pair(ya: i32, xa: i32, yb: i32, xb: i32) -> (i64, i64) {
+    #[cfg(target_pointer_width = "64")]
+    if let (Some((xsa, ysa, base_a)), Some((xsb, ysb, base_b))) =
+        (cordic_start(ya, xa), cordic_start(yb, xb))
+    {
+        let (mut a, mut b) = ((xsa, ysa, 0i64), (xsb, ysb, 0i64));
+        cordic_pair_steps!(a, b; 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23
+            24 25 26 27 28 29 30);
+        let wrap = |base: i64, z: i64| (base + z).clamp(-PI_Q30 + 1, PI_Q30);
+        return (wrap(base_a, a.2), wrap(base_b, b.2));
+    }
+    (atan2_q30(ya, xa), atan2_q30(yb, xb))
+}
+
 /// π in Q30 rad (rounded).
 pub const PI_Q30: i64 = 3_373_259_426;
 
@@ -177,6 +216,25 @@ mod tests {
                 atan2_q30_plain(y, x),
                 "atan2({y}, {x})"
             );
+        }
+    }
+
+    #[test]
+    fn the_pair_is_two_atan2s() {
+        let mut v = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            v ^= v << 13;
+            v ^= v >> 7;
+            v ^= v << 17;
+            let k = (v % 31) as u32;
+            ((v >> 32) as i32 >> k, v as i32 >> (30 - k.min(30)))
+        };
+        for k in 0..20_000 {
+            let ((ya, xa), (yb, xb)) = (next(), next());
+            // Zero vectors on either side now and then (the fallback).
+            let (ya, xa) = if k % 97 == 0 { (0, 0) } else { (ya, xa) };
+            let want = (atan2_q30_plain(ya, xa), atan2_q30_plain(yb, xb));
+            assert_eq!(atan2_q30_pair(ya, xa, yb, xb), want, "{ya} {xa} {yb} {xb}");
         }
     }
 

@@ -9,7 +9,7 @@
 //! stays consistent for `new_time` of rotation becomes the new reference.
 
 use crate::math::q::sat32;
-use crate::math::trig::{atan2_q30, PI_Q30};
+use crate::math::trig::{atan2_q30_pair, PI_Q30};
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
 use super::butterworth::round_i128;
@@ -133,8 +133,7 @@ impl Heading {
         }
         let me = q6.rotate(m).to_bits().map(|v| v as i64);
         let h = ((me[0] * me[0]) as u64 + (me[1] * me[1]) as u64).isqrt() as i64;
-        let dip = atan2_q30(sat32(me[2]), sat32(h));
-        let target = atan2_q30(sat32(me[0]), sat32(me[1]));
+        let (dip, target) = atan2_q30_pair(sat32(me[2]), sat32(h), sat32(me[0]), sat32(me[1]));
         let now = [norm << GUARD, dip << GUARD];
         let cur = match self.cur {
             None => {
