@@ -14,11 +14,11 @@
 //! constant 1 ms is not a whole number of 2⁻³² s) and is converted only when the interval
 //! changes. The step q_{k−1} ⊗ exp(δ) is taken by the filter's [`Integration`]:
 //!
-//! - [`Integration::StepQ36`] (gyro, Mahony, Madgwick): [`Quat::step_q58`], the product
+//! - [`Integration::StepQ36`] (gyro, Mahony, Madgwick, VQF): [`Quat::step_q58`], the product
 //!   with the series [1 − θ²/2 + θ⁴/24, δ(1 − θ²/6)] and the one-Newton-step
 //!   renormalisation fused into one scalar, error feedback on v (Q36) and on q (Q30);
 //!   steps with θ > 2⁻⁵ rad take the general path below.
-//! - [`Integration::ExpQ58`] (VQF): [`Quat::exp_q58`] (error feedback on its vector part)
+//! - [`Integration::ExpQ58`] (the default; the general path of the above): [`Quat::exp_q58`] (error feedback on its vector part)
 //!   and the renormalised product.
 //!
 //! Either way the accumulated angle is exact to about one Q30 unit however many steps are

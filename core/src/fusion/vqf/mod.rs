@@ -3,7 +3,7 @@
 //! Information Fusion 91, 2023), in fixed point, as specified in ALGORITHMS.md § VQF.
 //!
 //! - gyro strapdown integration: the shared [`Fusion`] driver (midpoint rate minus the
-//!   bias estimate, exponential map with error feedback) keeps q₆ = q_a ⊗ q_g;
+//!   bias estimate, the fused exponential-and-product step with error feedback) keeps q₆ = q_a ⊗ q_g;
 //! - inclination: the specific force is rotated into the almost-inertial frame of q_g,
 //!   low-passed there by a second-order Butterworth filter (τ_acc), rotated on by the
 //!   inclination correction q_a, and q_a (and so q₆) is turned by the shortest arc that
@@ -31,7 +31,7 @@ use crate::math::vec3::normalize_raw;
 use crate::math::{Accel, Quat, Rate, Vec3, Q30};
 use crate::time::Duration;
 
-use super::driver::{Correction, Fusion, FusionParams};
+use super::driver::{Correction, Fusion, FusionParams, Integration};
 use super::{FusionError, OrientationFilter, Update};
 use crate::math::wide::mul_i32_u32;
 use bias::{BiasKf, BIAS_FRAC, P_FRAC};
@@ -408,6 +408,11 @@ impl VqfState {
 }
 
 impl Correction for VqfCorrection {
+    /// The fused step (the same equation as the exponential then the product, a few
+    /// 10⁻⁸ rad apart in rounding; BROAD's means unchanged to 10⁻⁴°): about 110 fewer
+    /// instructions per update on a 64-bit host.
+    const INTEGRATION: Integration = Integration::StepQ36;
+
     fn rate_correction(&mut self, _q: Quat, _s: &ImuSample, _dt: u32) -> [i64; 3] {
         // −b̂ in Rate raw units: the driver adds it to the midpoint rate.
         self.st.kf.b.map(|b| -round_shift(b, BIAS_FRAC - 25))
