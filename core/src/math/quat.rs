@@ -11,7 +11,7 @@ use fixed::types::extra::LeEqU32;
 use fixed::FixedI32;
 
 use super::mat3::Mat3;
-use super::q::{round_shift, sat32, ONE_Q30, Q30};
+use super::q::{round_shift, sat32, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
 use super::wide::{mul_i32, mul_u32};
@@ -407,7 +407,10 @@ impl Quat {
         let q = if self.w < 0 { self.neg() } else { self };
         let v = [q.x as i64, q.y as i64, q.z as i64];
         let s2 = theta2_q30(v); // sin²(θ) in Q30 (θ the half angle)
-        let m = |a: i64, b: i64| round_shift(a * b, 30);
+                                // Every product below is of factors under 2^32 (s² ≤ 4·2^30, the ratio θ/|v| ≤
+                                // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
+                                // `shr_round` is `round_shift` without its saturating add.
+        let m = |a: i64, b: i64| shr_round(a * b, 30);
         let ratio = if s2 < SMALL_T {
             // asin(s)/s = 1 + s²/6 + 3 s⁴/40 + …, next term < 2⁻⁴³.
             ONE_Q30 + m(s2, INV6) + m(m(s2, s2), THREE_40)

@@ -26,7 +26,7 @@ pub mod heading;
 pub mod rest;
 
 use crate::imu::ImuSample;
-use crate::math::q::{round_shift, sat32, ONE_Q30};
+use crate::math::q::{round_shift, sat32, shr_round, ONE_Q30};
 use crate::math::vec3::normalize_raw;
 use crate::math::{Accel, Quat, Rate, Vec3, Q30};
 use crate::time::Duration;
@@ -375,7 +375,9 @@ impl VqfState {
         let first = !self.bias_started;
         self.bias_started = true;
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
-        let rb = [0, 1].map(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
+        // `shr_round` is `round_shift` without the saturating add; the two differ only
+        // within 2^19 of i64::MAX, where both saturate to i32::MAX — the same values.
+        let rb = [0, 1].map(|i| sat32(shr_round(self.kf.project(r[i]), GUARD)));
         let r6 = [r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2]];
         if first {
             self.r_lp = r6.map(Butterworth::steady);
@@ -394,7 +396,8 @@ impl VqfState {
             for i in 0..2 {
                 let mut h = [0i32; 3];
                 for (j, hj) in h.iter_mut().enumerate() {
-                    *hj = sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD));
+                    // As for rb: the same values as `round_shift`.
+                    *hj = sat32(shr_round(self.r_lp[3 * i + j].output(), GUARD));
                 }
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
@@ -414,8 +417,10 @@ impl Correction for VqfCorrection {
     const INTEGRATION: Integration = Integration::StepQ36;
 
     fn rate_correction(&mut self, _q: Quat, _s: &ImuSample, _dt: u32) -> [i64; 3] {
-        // −b̂ in Rate raw units: the driver adds it to the midpoint rate.
-        self.st.kf.b.map(|b| -round_shift(b, BIAS_FRAC - 25))
+        // −b̂ in Rate raw units: the driver adds it to the midpoint rate. b̂ is within
+        // the clip (< 2^51) here, clamped at the end of every bias update, so the
+        // exact `shr_round` is `round_shift` without its saturating add.
+        self.st.kf.b.map(|b| -shr_round(b, BIAS_FRAC - 25))
     }
 
     fn post_step(&mut self, _q_prev: Quat, q_pred: Quat, s: &ImuSample, dt: u32) -> Quat {
