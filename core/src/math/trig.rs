@@ -139,6 +139,7 @@ pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
 }
 
 /// One branchless CORDIC step i on (x, y, z): [`atan2_q30_branchless`]'s loop body.
+#[cfg(target_pointer_width = "64")]
 #[inline(always)]
 fn cordic_step(s: &mut (i64, i64, i64), i: usize) {
     let (dx, dy) = (s.1 >> i, s.0 >> i);
@@ -149,6 +150,7 @@ fn cordic_step(s: &mut (i64, i64, i64), i: usize) {
 }
 
 /// The steps 0…30 of two CORDICs, interleaved and unrolled (`i` a literal in each).
+#[cfg(target_pointer_width = "64")]
 macro_rules! cordic_pair_steps {
     ($a:ident, $b:ident; $($i:literal)*) => {
         $(
