@@ -49,7 +49,7 @@ impl Butterworth {
     }
 
     /// Takes the raw input `x`, returns the output with [`GUARD`] more fraction bits
-    /// (0 < b₀ ≤ 1/4, 0 < α ≤ 2).
+    /// (0 < b₀ < 1, 0 < α < 4).
     #[inline(always)]
     pub fn step(&mut self, x: i32, b0: Coef, alpha: Coef) -> i64 {
         self.step_by(x, |a| b0.scale(a), |a| alpha.scale(a))
@@ -68,10 +68,12 @@ impl Butterworth {
         let y2 = self.y1 - self.v1;
         let bracket = g(x) + 2 * g(self.x1) + g(self.x2) - 4 * y2;
         let d = b0(bracket) - alpha(self.v1);
-        // Whatever the state within the clamps: |y2| < 2^55, |bracket| < 2^58, |d| <
-        // 2^58 (b₀ < 1, α ≤ 2), so v and y below are plain sums. The clamps are tested together (a
-        // left-open range test of each, one branch) and applied only outside: the same
-        // values as clamping both at every step.
+        // Whatever the state within the clamps: |y2| ≤ 2^54 + 2^53, |bracket| < 2^57 and,
+        // with b₀ < 1 and α < 4 (the bilinear design of any cut-off below Nyquist,
+        // `coeffs::butterworth`: b₀ → 1 and α → 4 as it nears it), |d| < 2^57 + 2^55, so
+        // v (< 2^58) and y (< 2^59) below are plain sums. The clamps are tested together
+        // (a left-open range test of each, one branch) and applied only outside: the
+        // same values as clamping both at every step.
         let v = self.v1 + d;
         let y = self.y1 + v;
         let in_v = (v + (1 << 53)) as u64; // < 2^54 ⟺ −2^53 ≤ v < 2^53
