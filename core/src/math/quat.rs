@@ -11,7 +11,7 @@ use fixed::types::extra::LeEqU32;
 use fixed::FixedI32;
 
 use super::mat3::Mat3;
-use super::q::{round_shift, sat32, ONE_Q30, Q30};
+use super::q::{round_shift, sat32, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
 use super::wide::{mul_i32, mul_u32};
@@ -188,9 +188,12 @@ impl Quat {
         let [w, x, y, z] = self.to_bits();
         let m = mul_i32;
         // Entries: 1 − 2(a² + b²) or 2(ab ± cd); products in Q60 (sums of two < 2^62 by
-        // the unit norm), shifted by 29 for the 2.
-        let d = |p: i64| sat32((p + (1 << 28)) >> 29);
-        let one = |p: i64| sat32(ONE_Q30 - ((p + (1 << 28)) >> 29));
+        // the unit norm), shifted by 29 for the 2. No clamp (as in `up_in_body`):
+        // 2|ab ± cd| ≤ |q|² and 0 ≤ 2(a² + b²) ≤ 2|q|², with |q|² ≤ 1 + 2⁻¹⁶ (every
+        // operation keeps it within a few units of 2⁻³⁰ of 1), so every entry is within
+        // [−1 − 2⁻¹⁵, 1 + 2⁻¹⁶] (Q30) and fits i32.
+        let d = |p: i64| ((p + (1 << 28)) >> 29) as i32;
+        let one = |p: i64| (ONE_Q30 - ((p + (1 << 28)) >> 29)) as i32;
         Mat3::from_bits([
             [
                 one(m(y, y) + m(z, z)),
@@ -404,7 +407,10 @@ impl Quat {
         let q = if self.w < 0 { self.neg() } else { self };
         let v = [q.x as i64, q.y as i64, q.z as i64];
         let s2 = theta2_q30(v); // sin²(θ) in Q30 (θ the half angle)
-        let m = |a: i64, b: i64| round_shift(a * b, 30);
+                                // Every product below is of factors under 2^32 (s² ≤ 4·2^30, the ratio θ/|v| ≤
+                                // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
+                                // `shr_round` is `round_shift` without its saturating add.
+        let m = |a: i64, b: i64| shr_round(a * b, 30);
         let ratio = if s2 < SMALL_T {
             // asin(s)/s = 1 + s²/6 + 3 s⁴/40 + …, next term < 2⁻⁴³.
             ONE_Q30 + m(s2, INV6) + m(m(s2, s2), THREE_40)
@@ -467,9 +473,8 @@ impl Quat {
         // |b| ≤ 2^30: Σb² ≤ 2^62, four 32 × 32-bit squares.
         let sq = |c: i64| mul_i32(c as i32, c as i32);
         let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);
-        let (mant, e) = super::q::inv_sqrt(n, 60)?;
         // Σb² ∈ [2^58, 2^62] is a value in [1/4, 4].
-        let r = super::q::scale_all_by(b, mant, e);
+        let r = super::q::normalize_by_sum60(b, n)?;
         Some(Self {
             w: r[0],
             x: r[1],

@@ -3,7 +3,7 @@
 //! Information Fusion 91, 2023), in fixed point, as specified in ALGORITHMS.md § VQF.
 //!
 //! - gyro strapdown integration: the shared [`Fusion`] driver (midpoint rate minus the
-//!   bias estimate, exponential map with error feedback) keeps q₆ = q_a ⊗ q_g;
+//!   bias estimate, the fused exponential-and-product step with error feedback) keeps q₆ = q_a ⊗ q_g;
 //! - inclination: the specific force is rotated into the almost-inertial frame of q_g,
 //!   low-passed there by a second-order Butterworth filter (τ_acc), rotated on by the
 //!   inclination correction q_a, and q_a (and so q₆) is turned by the shortest arc that
@@ -26,16 +26,16 @@ pub mod heading;
 pub mod rest;
 
 use crate::imu::ImuSample;
-use crate::math::q::{round_shift, sat32, ONE_Q30};
+use crate::math::q::{round_shift, sat32, shr_round, ONE_Q30};
 use crate::math::vec3::normalize_raw;
 use crate::math::{Accel, Quat, Rate, Vec3, Q30};
 use crate::time::Duration;
 
-use super::driver::{Correction, Fusion, FusionParams};
+use super::driver::{Correction, Fusion, FusionParams, Integration};
 use super::{FusionError, OrientationFilter, Update};
 use crate::math::wide::mul_i32_u32;
 use bias::{BiasKf, BIAS_FRAC, P_FRAC};
-use butterworth::{Butterworth, GUARD};
+use butterworth::{step_all, Butterworth, GUARD};
 use heading::{Heading, HeadingCoeffs};
 use rest::{RestCoeffs, RestDetector};
 
@@ -375,21 +375,16 @@ impl VqfState {
         let first = !self.bias_started;
         self.bias_started = true;
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
-        let rb = [0, 1].map(|i| sat32(round_shift(self.kf.project(r[i]), GUARD)));
-        for i in 0..6 {
-            let x = r[i / 3][i % 3];
-            if first {
-                self.r_lp[i] = Butterworth::steady(x);
-            } else {
-                self.r_lp[i].step(x, c.acc_b0, c.acc_alpha);
-            }
-        }
-        for i in 0..2 {
-            if first {
-                self.rb_lp[i] = Butterworth::steady(rb[i]);
-            } else {
-                self.rb_lp[i].step(rb[i], c.acc_b0, c.acc_alpha);
-            }
+        // `shr_round` is `round_shift` without the saturating add; the two differ only
+        // within 2^19 of i64::MAX, where both saturate to i32::MAX — the same values.
+        let rb = [0, 1].map(|i| sat32(shr_round(self.kf.project(r[i]), GUARD)));
+        let r6 = [r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2]];
+        if first {
+            self.r_lp = r6.map(Butterworth::steady);
+            self.rb_lp = rb.map(Butterworth::steady);
+        } else {
+            step_all(&mut self.r_lp, r6, c.acc_b0, c.acc_alpha);
+            step_all(&mut self.rb_lp, rb, c.acc_b0, c.acc_alpha);
         }
         self.kf.predict(c.v);
         if self.at_rest && flags.rest_bias {
@@ -401,7 +396,8 @@ impl VqfState {
             for i in 0..2 {
                 let mut h = [0i32; 3];
                 for (j, hj) in h.iter_mut().enumerate() {
-                    *hj = sat32(round_shift(self.r_lp[3 * i + j].output(), GUARD));
+                    // As for rb: the same values as `round_shift`.
+                    *hj = sat32(shr_round(self.r_lp[3 * i + j].output(), GUARD));
                 }
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
@@ -415,9 +411,16 @@ impl VqfState {
 }
 
 impl Correction for VqfCorrection {
+    /// The fused step (the same equation as the exponential then the product, a few
+    /// 10⁻⁸ rad apart in rounding; BROAD's means unchanged to 10⁻⁴°): about 110 fewer
+    /// instructions per update on a 64-bit host.
+    const INTEGRATION: Integration = Integration::StepQ36;
+
     fn rate_correction(&mut self, _q: Quat, _s: &ImuSample, _dt: u32) -> [i64; 3] {
-        // −b̂ in Rate raw units: the driver adds it to the midpoint rate.
-        self.st.kf.b.map(|b| -round_shift(b, BIAS_FRAC - 25))
+        // −b̂ in Rate raw units: the driver adds it to the midpoint rate. b̂ is within
+        // the clip (< 2^51) here, clamped at the end of every bias update, so the
+        // exact `shr_round` is `round_shift` without its saturating add.
+        self.st.kf.b.map(|b| -shr_round(b, BIAS_FRAC - 25))
     }
 
     fn post_step(&mut self, _q_prev: Quat, q_pred: Quat, s: &ImuSample, dt: u32) -> Quat {
@@ -454,13 +457,7 @@ impl VqfState {
         let q_g = self.q_a.conj().mul(q_pred);
         let a_i = q_g.rotate(a).to_bits();
         let lp = match self.acc_lp.as_mut() {
-            Some(f) => {
-                let mut y = [0i64; 3];
-                for i in 0..3 {
-                    y[i] = f[i].step(a_i[i], c.acc_b0, c.acc_alpha);
-                }
-                y
-            }
+            Some(f) => step_all(f, a_i, c.acc_b0, c.acc_alpha),
             None => {
                 self.acc_lp = Some(a_i.map(Butterworth::steady));
                 a_i.map(|v| (v as i64) << GUARD)
