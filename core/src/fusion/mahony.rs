@@ -14,7 +14,7 @@
 
 use crate::imu::ImuSample;
 use crate::math::q::{round_shift, sat32};
-use crate::math::wide::{mul_i32, mul_i32_u32, mul_u32};
+use crate::math::wide::{mul_i32, mul_i32_small, mul_i32_u32, mul_u32};
 use crate::math::{Quat, Rate, Vec3};
 use fixed::types::I16F16;
 
@@ -90,6 +90,14 @@ impl Correction for MahonyCorrection {
         };
         let e = a.cross_unit(q.up_in_body()).to_bits();
         let kp = self.p.kp.to_bits();
+        // k_p·e exactly; a gain below 1 (Q16 < 2^16) is a short product on the M0.
+        let kp_e = |e: i32| {
+            if kp >= 0 {
+                mul_i32_small(e, kp as u32)
+            } else {
+                mul_i32(kp, e)
+            }
+        };
         let lim = (self.p.integral_limit.to_bits().max(0) as i64) << GUARD;
         // k_i·dt once per sample: Q16 × Q32 = Q48 (|·| < 2^63), rounded to Q46 (2⁻⁴⁶ ≈
         // 1.4·10⁻¹⁴, 2·10⁻⁹ of the default k_i·dt at 1 kHz). When that fits i32
@@ -103,7 +111,7 @@ impl Correction for MahonyCorrection {
             // |b_I| ≤ lim < 2^51 and |inc| < 2^61: the sum cannot wrap before the clamp.
             self.integral[i] = (self.integral[i] + inc).clamp(-lim, lim);
             // k_p·e: Q46 → Rate Q25 by >> 21 (|k_p e| < 2^62: the bias add is safe).
-            c[i] = ((mul_i32(kp, e[i]) + (1 << 20)) >> 21)
+            c[i] = ((kp_e(e[i]) + (1 << 20)) >> 21)
                 + ((self.integral[i] + (1 << (GUARD - 1))) >> GUARD);
         }
         c

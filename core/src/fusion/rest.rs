@@ -66,7 +66,12 @@ impl Default for RestParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct RestBias {
-    p: RestParams,
+    /// Time at rest before the bias is learned ([`RestParams::min_rest`]).
+    min_rest: Duration,
+    /// The thresholds th_ω, th_a in their raw units (≥ 0; [`RestParams`] keeps only what
+    /// the update reads, the time constants are in the gains below).
+    th_w: u32,
+    th_a: u32,
     /// 1/τ_lp and 1/τ_b in Q16 (s⁻¹): at most 1000 s⁻¹ (τ ≥ 1 ms), so below 2²⁶.
     inv_tau_lp: u32,
     inv_tau_b: u32,
@@ -76,6 +81,10 @@ pub struct RestBias {
     /// computes them once.
     k_lp: i64,
     k_b: i64,
+    /// th_ω² and th_a² in their raw units squared (< 2⁶²), squared once here rather than
+    /// in every [`below`] test.
+    th_w2: u64,
+    th_a2: u64,
     w_lp: [i64; 3],
     a_lp: Option<[i64; 3]>,
     bias: [i64; 3],
@@ -94,12 +103,16 @@ impl RestBias {
             ((65_536_000_000_000i64 + n / 2) / n) as u32
         };
         Self {
-            p,
+            min_rest: p.min_rest,
+            th_w: p.gyro_threshold.to_bits().max(0) as u32,
+            th_a: p.accel_threshold.to_bits().max(0) as u32,
             inv_tau_lp: inv(p.tau_lp),
             inv_tau_b: inv(p.tau_bias),
             gain_dt: 0,
             k_lp: 0,
             k_b: 0,
+            th_w2: squared(p.gyro_threshold.to_bits()),
+            th_a2: squared(p.accel_threshold.to_bits()),
             w_lp: [0; 3],
             a_lp: None,
             bias: [0; 3],
@@ -120,7 +133,7 @@ impl RestBias {
 
     /// Whether the last sample was part of a rest long enough to learn the bias.
     pub fn learning(&self) -> bool {
-        self.t_rest >= self.p.min_rest
+        self.t_rest >= self.min_rest
     }
 
     /// The bias estimate b̂ rounded to [`Rate`].
@@ -143,13 +156,13 @@ impl RestBias {
         }
         let w = s.gyro.to_bits().map(|v| (v as i64) << GUARD);
         low_pass(&mut self.w_lp, w, self.k_lp);
-        let gyro_still = below(w, self.w_lp, self.p.gyro_threshold.to_bits());
+        let gyro_still = below(w, self.w_lp, self.th_w, self.th_w2);
         let accel_still = match (s.accel, self.a_lp.as_mut()) {
             (Some(a), Some(lp)) => {
                 let a = a.to_bits().map(|v| (v as i64) << GUARD);
                 low_pass(lp, a, self.k_lp);
                 // Only asked when the gyro is still (the state is updated either way).
-                gyro_still && below(a, *lp, self.p.accel_threshold.to_bits())
+                gyro_still && below(a, *lp, self.th_a, self.th_a2)
             }
             (Some(a), None) => {
                 // The accelerometer appeared after the start: initialise its state.
@@ -204,10 +217,16 @@ fn low_pass(x: &mut [i64; 3], target: [i64; 3], k: i64) {
     }
 }
 
-/// |a − b| < threshold (Euclidean), with a, b in guarded units (|a − b| < 2^52, see
-/// [`low_pass`]) and the threshold in the unguarded format's raw bits.
-fn below(a: [i64; 3], b: [i64; 3], threshold: i32) -> bool {
+/// A threshold's square for [`below`] (negative counts as 0): th < 2³¹, so th² < 2⁶² is
+/// one 32 × 32-bit product.
+fn squared(threshold: i32) -> u64 {
     let th = threshold.max(0) as u32;
+    mul_u32(th, th)
+}
+
+/// |a − b| < th (Euclidean), with a, b in guarded units (|a − b| < 2^52, see
+/// [`low_pass`]), th ≥ 0 in the unguarded format's raw bits and `th2` its [`squared`].
+fn below(a: [i64; 3], b: [i64; 3], th: u32, th2: u64) -> bool {
     let d = [0, 1, 2].map(|i| ((a[i] - b[i]) >> GUARD).unsigned_abs());
     // Any component at or above the threshold decides alone; otherwise each is below
     // th < 2^31, its square one 32 × 32-bit product below 2^62, and three sum in u64.
@@ -215,7 +234,7 @@ fn below(a: [i64; 3], b: [i64; 3], threshold: i32) -> bool {
         return false;
     }
     let sq = |v: u64| mul_u32(v as u32, v as u32);
-    sq(d[0]) + sq(d[1]) + sq(d[2]) < mul_u32(th, th)
+    sq(d[0]) + sq(d[1]) + sq(d[2]) < th2
 }
 
 #[cfg(test)]

@@ -54,6 +54,60 @@ pub const fn mul_i32_u32(a: i32, b: u32) -> i64 {
     }
 }
 
+/// a · b exactly for any i32, where `b` is often in [−2¹⁵, 2¹⁵) (a small correction such
+/// as the step's α): on Armv6-M such a `b` takes two MULS instead of four (one
+/// comparison picks the form), elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_i32_short(a: i32, b: i32) -> i64 {
+    #[cfg(armv6m)]
+    {
+        if (b as u32).wrapping_add(1 << 15) < 1 << 16 {
+            mul_i32_by_i16(a, b)
+        } else {
+            mul_i32_halves(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b as i64
+    }
+}
+
+/// a · b exactly for an i32 `a` and a `b` ≥ 0, where `b` is often below 2¹⁶ (θ²/6 of a
+/// step, a gain below 1 in Q16): on Armv6-M such a `b` takes two MULS instead of four,
+/// elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_i32_small(a: i32, b: u32) -> i64 {
+    #[cfg(armv6m)]
+    {
+        if b < 1 << 16 {
+            mul_i32_by_u16(a, b)
+        } else {
+            mul_i32_u32(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b as i64
+    }
+}
+
+/// a · b for b ∈ [−2¹⁵, 2¹⁵) from a's 16-bit halves: |a₁b| ≤ 2³⁰ and |a₀b| < 2³¹ fit
+/// i32, and a·b = a₁b·2¹⁶ + a₀b.
+#[inline(always)]
+pub const fn mul_i32_by_i16(a: i32, b: i32) -> i64 {
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    (((a1 * b) as i64) << 16) + (a0 * b) as i64
+}
+
+/// a · b for b ∈ [0, 2¹⁶) from a's 16-bit halves: |a₁b| ≤ 2¹⁵(2¹⁶ − 1) < 2³¹ fits i32,
+/// a₀b < 2³² fits u32, and a·b = a₁b·2¹⁶ + a₀b.
+#[inline(always)]
+pub const fn mul_i32_by_u16(a: i32, b: u32) -> i64 {
+    let (a1, a0) = (a >> 16, (a & 0xFFFF) as u32);
+    (((a1 * b as i32) as i64) << 16) + a0.wrapping_mul(b) as i64
+}
+
 /// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
 /// host tests check it).
 #[inline(always)]
@@ -107,6 +161,16 @@ mod tests {
                 assert_eq!(mul_u32(ua, ub) as u128, want);
                 assert_eq!(mul_u32_halves(ua, ub) as u128, want);
                 assert_eq!(mul_i32_u32(a, ub) as i128, a as i128 * ub as i128);
+                assert_eq!(mul_i32_short(a, b) as i128, a as i128 * b as i128);
+                if b >= 0 {
+                    assert_eq!(mul_i32_small(a, ub) as i128, a as i128 * b as i128);
+                }
+                for s in [-(1 << 15), -1, 0, 1, 12_345, (1 << 15) - 1] {
+                    assert_eq!(mul_i32_by_i16(a, s) as i128, a as i128 * s as i128);
+                }
+                for u in [0u32, 1, 32_768, 65_535] {
+                    assert_eq!(mul_i32_by_u16(a, u) as i128, a as i128 * u as i128);
+                }
             }
         }
     }
