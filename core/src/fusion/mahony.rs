@@ -84,7 +84,9 @@ impl Correction for MahonyCorrection {
     const INTEGRATION: Integration = Integration::StepQ36;
 
     fn rate_correction(&mut self, q: Quat, s: &ImuSample, dt: u32) -> [i64; 3] {
-        let Some(a) = s.accel.and_then(|a| a.direction()) else {
+        // One Newton step: â is exact in direction, short by ≤ 3.4·10⁻⁶ in length, so e
+        // (and k_p) is at most that fraction smaller.
+        let Some(a) = s.accel.and_then(|a| a.direction_once()) else {
             // No direction to correct toward: the integral term still applies.
             return self.integral.map(|v| round_shift(v, GUARD));
         };

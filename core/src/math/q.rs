@@ -217,6 +217,21 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
 /// 4·10⁻⁹). `None` outside the range.
 #[inline]
 pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
+    inv_sqrt_q60_steps::<2>(n)
+}
+
+/// [`inv_sqrt_q60`] with one Newton step instead of two: relative error at most
+/// 3.4·10⁻⁶ (1.5·e² of the seed's 1.5·10⁻³), always low (a Newton step for 1/√u never
+/// overshoots), three products fewer. For a scale whose size hardly matters: Mahony's
+/// accelerometer direction, whose cross product with the predicted up is then 3.4·10⁻⁶
+/// short at most, a gain k_p lower by that fraction.
+#[inline]
+pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
+    inv_sqrt_q60_steps::<1>(n)
+}
+
+#[inline(always)]
+fn inv_sqrt_q60_steps<const STEPS: u32>(n: u64) -> Option<(i32, u32)> {
     if !(1 << 58..1 << 62).contains(&n) {
         return None;
     }
@@ -235,7 +250,7 @@ pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
     };
     // |hi − lo| < 2^26, pos < 2^27: the product < 2^53.
     let mut y = (lo + (mul_i32((hi - lo) as i32, pos) >> 27)) as u32;
-    for _ in 0..2 {
+    for _ in 0..STEPS {
         // As in `inv_sqrt`: y ≤ 1.03·2^30, u < 2^32, every factor positive and below
         // 2^32, 3 − u·y² in (0, 2^32): u32 products, no overflow.
         let y2 = ((mul_u32(y, y) + (1 << 29)) >> 30) as u32;
@@ -345,6 +360,19 @@ mod tests {
             n += n / 997 + 12_345;
         }
         assert!(worst < 4e-9, "{worst}");
+        // One step: within 3.4·10⁻⁶ plus rounding, never above 1/√n by more than that.
+        let (mut worst, mut high) = (0.0f64, 0.0f64);
+        let mut n: u64 = 1 << 58;
+        while n < 1 << 62 {
+            let (y, s) = inv_sqrt_q60_once(n).unwrap();
+            let got = y as f64 * 2f64.powi(30 - s as i32);
+            let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
+            worst = worst.max(((got - want) / want).abs());
+            high = high.max((got - want) / want);
+            n += n / 997 + 12_345;
+        }
+        assert!(worst < 3.5e-6 && high < 4e-9, "{worst} {high}");
+        assert_eq!(inv_sqrt_q60_once(1 << 62), None);
         assert_eq!(inv_sqrt_q60((1 << 58) - 1), None);
         assert_eq!(inv_sqrt_q60(1 << 62), None);
     }

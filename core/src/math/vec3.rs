@@ -10,7 +10,7 @@ use fixed::FixedI32;
 use super::q::{round_shift, sat32, Q30};
 #[allow(unused_imports)] // used by the doc links above
 use super::q::{Accel, Rate};
-use super::wide::mul_i32;
+use super::wide::{leading_zeros, mul_i32};
 
 /// A 3-vector; `T` is its Q format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -108,9 +108,24 @@ impl<F: LeEqU32> Vec3<FixedI32<F>> {
     /// floating point as [`Self::normalize`] on the i32 components, then
     /// [`super::q::inv_sqrt_q60`] (two Newton steps instead of three, every shift
     /// fixed): a quarter of the instructions on a Cortex-M4, for the accelerometer's
-    /// direction in Mahony's and Madgwick's corrections (agrees with [`Self::normalize`]
-    /// to a few Q30 units; a test).
+    /// direction in Madgwick's correction (agrees with [`Self::normalize`] to a few Q30
+    /// units; a test).
     pub fn direction(self) -> Option<Vec3<Q30>> {
+        self.scaled_by(super::q::inv_sqrt_q60)
+    }
+
+    /// [`Self::direction`] with one Newton step ([`super::q::inv_sqrt_q60_once`]): the
+    /// direction is the same to the Q30 rounding (every component is scaled by one
+    /// factor), the length is 1 − ε with 0 ≤ ε ≤ 3.4·10⁻⁶. For Mahony's error â × v,
+    /// where ε only lowers k_p by that fraction; three products fewer.
+    pub fn direction_once(self) -> Option<Vec3<Q30>> {
+        self.scaled_by(super::q::inv_sqrt_q60_once)
+    }
+
+    /// The block normalisation of [`Self::direction`] with the given 1/√ of the sum of
+    /// squares.
+    #[inline(always)]
+    fn scaled_by(self, inv_sqrt: impl Fn(u64) -> Option<(i32, u32)>) -> Option<Vec3<Q30>> {
         let b = self.to_bits();
         let m = b[0]
             .unsigned_abs()
@@ -122,7 +137,7 @@ impl<F: LeEqU32> Vec3<FixedI32<F>> {
         // Bring the largest magnitude to [2^29, 2^30): a left shift by lz − 2 ≥ 0, or
         // (|v| ≥ 2^30 raw) one or two bits right, by a floor shift (direction error
         // below 2⁻²⁹; a rounding add could wrap at i32::MAX).
-        let s = m.leading_zeros() as i32 - 2;
+        let s = leading_zeros(m) as i32 - 2;
         let c = if s >= 0 {
             b.map(|v| v << s)
         } else {
@@ -130,7 +145,7 @@ impl<F: LeEqU32> Vec3<FixedI32<F>> {
         };
         // Largest |c| in [2^29, 2^30]: Σc² in [2^58, 3·2^60], three squares ≤ 2^60.
         let sq = |v: i32| mul_i32(v, v);
-        let (y, s) = super::q::inv_sqrt_q60((sq(c[0]) + sq(c[1]) + sq(c[2])) as u64)?;
+        let (y, s) = inv_sqrt((sq(c[0]) + sq(c[1]) + sq(c[2])) as u64)?;
         // y = 1/√u ≤ 1 (Q30, up to rounding): |c·y| < 2^61, and the result, ≤ 1 in Q30
         // up to rounding, fits i32.
         Some(Vec3::<Q30>::from_bits(
@@ -247,6 +262,15 @@ mod tests {
             }
         }
         assert!(worst <= 4, "{worst} Q30 units");
+        // One Newton step: the same direction, the length short by at most 3.4·10⁻⁶.
+        for v in [[0.3, 9.7, -1.1], [1e-7, -2e-7, 3e-7], [-63.9, 63.9, -63.9]] {
+            let v = Vec3::<Rate>::from_f64(v);
+            let (a, b) = (v.direction_once().unwrap(), v.normalize().unwrap());
+            let n = a.dot_q60(a) as f64 / 2f64.powi(60);
+            assert!((0.0..=7e-6).contains(&(1.0 - n)), "|a|² = {n}");
+            let c = a.cross(b).to_f64();
+            assert!(c.iter().all(|x| x.abs() < 8e-9), "{c:?}");
+        }
         assert!(Vec3::<Rate>::ZERO.direction().is_none());
         let m = Vec3::<Rate>::from_bits([i32::MIN, i32::MAX, i32::MIN])
             .direction()

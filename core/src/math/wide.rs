@@ -108,6 +108,41 @@ pub const fn mul_i32_by_u16(a: i32, b: u32) -> i64 {
     (((a1 * b as i32) as i64) << 16) + a0.wrapping_mul(b) as i64
 }
 
+/// The number of leading zero bits of `x` (32 for 0), as `u32::leading_zeros`. Armv6-M
+/// has no CLZ instruction and the compiler calls `__clzsi2`, a branch-free routine of
+/// about 35 instructions; there it is found by halving the range (five tests, about 20).
+#[inline(always)]
+pub const fn leading_zeros(x: u32) -> u32 {
+    #[cfg(armv6m)]
+    {
+        leading_zeros_by_halving(x)
+    }
+    #[cfg(not(armv6m))]
+    {
+        x.leading_zeros()
+    }
+}
+
+/// [`leading_zeros`] by halving (the Armv6-M form; compiled everywhere so that the host
+/// tests check it): each test shifts the leading one up by 16, 8, 4, 2, 1 if it lies
+/// below that many bits from the top.
+#[inline(always)]
+pub const fn leading_zeros_by_halving(x: u32) -> u32 {
+    if x == 0 {
+        return 32;
+    }
+    let (mut x, mut n) = (x, 0);
+    let mut k = 16;
+    while k > 0 {
+        if x >> (32 - k) == 0 {
+            n += k;
+            x <<= k;
+        }
+        k >>= 1;
+    }
+    n
+}
+
 /// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
 /// host tests check it).
 #[inline(always)]
@@ -135,6 +170,18 @@ pub const fn mul_u32_halves(a: u32, b: u32) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn leading_zeros_by_halving_is_exact() {
+        for k in 0..32 {
+            for x in [1u32 << k, (1u32 << k) | 1, (1u32 << k).wrapping_mul(3) | 5] {
+                assert_eq!(leading_zeros_by_halving(x), x.leading_zeros(), "{x:#x}");
+            }
+        }
+        assert_eq!(leading_zeros_by_halving(0), 32);
+        assert_eq!(leading_zeros_by_halving(u32::MAX), 0);
+        assert_eq!(leading_zeros(12_345), 12_345u32.leading_zeros());
+    }
 
     #[test]
     fn products_are_exact_at_the_extremes() {
