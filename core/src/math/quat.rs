@@ -212,6 +212,7 @@ impl Quat {
 
     /// R(q)ᵀ ẑ: the world's up direction seen in the rotated (camera) frame, the third
     /// row of R(q) — what an accelerometer at rest measures, normalised.
+    #[inline]
     pub fn up_in_body(self) -> Vec3<Q30> {
         let [w, x, y, z] = self.to_bits();
         // Sums of two products of near-unit components (< 2^62): plain adds. No clamp:

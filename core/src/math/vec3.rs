@@ -182,6 +182,7 @@ impl Vec3<Q30> {
     /// Cross product of two vectors of norm ≤ 1 + 2⁻¹⁶ (unit vectors and the rows of a
     /// rotation), Q30 result rounded: |a × b| ≤ |a||b| keeps every component within
     /// the i32 range, so unlike [`Vec3::cross`] it needs no saturation.
+    #[inline]
     pub fn cross_unit(self, o: Self) -> Self {
         let (a, b) = (self.to_bits(), o.to_bits());
         // Each difference of two products is a component of a × b in Q60: < 2^61.
