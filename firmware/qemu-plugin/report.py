@@ -136,7 +136,10 @@ def main():
       "noise), calibrated, rest detection on (the tool's default); 1000 updates at rest "
       "and 1000 in a 10° / 1 Hz cone, after 500 unmeasured ones each. The peer: the "
       "`ahrs` crate 0.8 (no_std, default features off, f32; `update_imu`, Madgwick "
-      "β = 0.1, Mahony k_p = 0.5, k_i = 0) on the same samples. Frames: 1280 × 720, "
+      "β = 0.1, Mahony k_p = 0.5, k_i = 0) on the same samples; it has no rest detector, "
+      "so `mahony_norest` (the core's Mahony with rest detection off, in motion) is "
+      "measured beside it for comparison — the headline rows stay the default "
+      "configuration. Frames: 1280 × 720, "
       "f = 1000 px, 20 ms readout, a 10 rad/s rotation (the stress case of "
       "docs/warp-accuracy.md), 4 frames 3 ms apart; the virtual orientation from the core's "
       "Bell et al. smoother (zero lookahead, 10 % crop per side). A frame (`frame_total`) "
@@ -178,6 +181,11 @@ def main():
         p(f"- Cortex-M0 {core_name}: {c:,.0f} instructions vs ahrs f32 {q:,.0f}: "
           f"{r:.2f}× fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
           + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
+    c, q = mean(m0, "mahony_norest"), mean(m0, "ahrs_mahony_f32")
+    if c:
+        p(f"- For comparison only (the headline is the default above): Cortex-M0 mahony with "
+          f"rest detection off, as the ahrs peer has none (`mahony_norest`): {c:,.0f} "
+          f"instructions vs {q:,.0f}: {q / c:.2f}× fewer.")
     state = sizes["stabilizer_8khz_32_mahony"]
     mesh = sizes["mesh_table_16px_1280x720"]
     p(f"- Core RAM (the board's `Stabilizer<320, 32, Mahony>`: a 40 ms timeline at 8 kHz "

@@ -82,6 +82,10 @@ pub const VQF: Region = region(8, "vqf", "update");
 pub const AHRS_MADGWICK: Region = region(9, "ahrs_madgwick_f32", "update");
 /// The `ahrs` crate's f32 `Mahony::update_imu` (the peer).
 pub const AHRS_MAHONY: Region = region(10, "ahrs_mahony_f32", "update");
+/// Mahony with rest detection off, in motion: a comparison row for the `ahrs` peer,
+/// which has no rest detector (the headline [`FILTER_MOTION`] row is the default
+/// configuration, rest detection on).
+pub const MAHONY_NO_REST: Region = region(12, "mahony_norest", "update");
 /// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
 /// lookups), shared by the strips and the fast mesh.
 pub const KNOTS: Region = region(22, "knots", "frame");
@@ -105,7 +109,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 21] = [
+pub const REGIONS: [Region; 22] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -118,6 +122,7 @@ pub const REGIONS: [Region; 21] = [
     VQF,
     AHRS_MADGWICK,
     AHRS_MAHONY,
+    MAHONY_NO_REST,
     SMOOTHER,
     KNOTS,
     STRIPS,
@@ -197,6 +202,8 @@ impl FilterBench {
 pub struct FilterOutcome {
     /// Final orientation per core filter, in the order of [`FilterKind::ALL`].
     pub q: [Quat; 4],
+    /// Final orientation of Mahony without rest detection ([`MAHONY_NO_REST`]).
+    pub q_mahony_no_rest: Quat,
     /// Rejected samples over all filters (should be 0).
     pub rejected: u32,
 }
@@ -209,6 +216,7 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
     let mut clock = TimerExtender32::new();
     let calibration = Calibration::IDENTITY;
     let mut filters = FilterKind::ALL.map(|k| AnyFilter::new(k, true));
+    let mut no_rest = AnyFilter::new(FilterKind::Mahony, false);
     let mut rejected = 0u32;
     let p = cfg.stream;
     for k in 0..cfg.samples() {
@@ -233,10 +241,19 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
             };
             rejected += u32::from(r.is_err());
         }
+        let r = if phase == Some(&FILTER_MOTION) {
+            measure(MAHONY_NO_REST, || {
+                black_box(&mut no_rest).update(black_box(&imu))
+            })
+        } else {
+            no_rest.update(&imu)
+        };
+        rejected += u32::from(r.is_err());
         peer(&imu, phase.is_some());
     }
     FilterOutcome {
         q: core::array::from_fn(|i| filters[i].orientation()),
+        q_mahony_no_rest: no_rest.orientation(),
         rejected,
     }
 }

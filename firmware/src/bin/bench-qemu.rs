@@ -117,6 +117,8 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
         let [w, x, y, z] = q.to_bits();
         writeln!(out, "check {} {w} {x} {y} {z}", k.name())?;
     }
+    let [w, x, y, z] = outcome.q_mahony_no_rest.to_bits();
+    writeln!(out, "check mahony_norest {w} {x} {y} {z}")?;
     writeln!(out, "check rejected {}", outcome.rejected)?;
     let qm = madgwick.quat;
     let qh = mahony.quat;
