@@ -10,7 +10,7 @@
 
 use crate::imu::ImuSample;
 use crate::math::q::{round_shift, sat32};
-use crate::math::wide::mul_i32_u32;
+use crate::math::wide::{mul_i32_i33, mul_i32_u32};
 use crate::math::{Quat, Rate, Vec3, Q30};
 
 use super::driver::{Correction, Fusion, Integration};
@@ -68,14 +68,21 @@ fn p(a: i64, b: i64) -> i64 {
     (a * b) >> 2
 }
 
+/// [`p`] for a quaternion component `a` (an i32) and |b| ≤ 2^32 (a difference of unit
+/// vectors' components): the exact product is [`mul_i32_i33`] (|a·b| < 2^62).
+#[inline(always)]
+fn pq(a: i64, b: i64) -> i64 {
+    mul_i32_i33(a as i32, b) >> 2
+}
+
 /// Half the gradient Jᵀf of the gravity objective, Q58.
 fn gravity_gradient(q: [i64; 4], f: [i64; 3]) -> [i64; 4] {
     let [w, x, y, z] = q;
     [
-        -p(y, f[0]) + p(x, f[1]),
-        p(z, f[0]) + p(w, f[1]) - 2 * p(x, f[2]),
-        -p(w, f[0]) + p(z, f[1]) - 2 * p(y, f[2]),
-        p(x, f[0]) + p(y, f[1]),
+        -pq(y, f[0]) + pq(x, f[1]),
+        pq(z, f[0]) + pq(w, f[1]) - 2 * pq(x, f[2]),
+        -pq(w, f[0]) + pq(z, f[1]) - 2 * pq(y, f[2]),
+        pq(x, f[0]) + pq(y, f[1]),
     ]
 }
 

@@ -16,7 +16,7 @@
 
 use fixed::types::{I12F20, I2F30, I7F25, I9F23, U0F32};
 
-use super::wide::{mul_i32, mul_u32};
+use super::wide::{leading_zeros_u64, mul_i32, mul_u32};
 
 /// Unit-range values, [−2, 2) with resolution 2⁻³⁰.
 pub type Q30 = I2F30;
@@ -159,8 +159,8 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
         return None;
     }
     // Position of the leading one; bring u to Q30 in [2^30, 2^32), i.e. [1, 4).
-    let msb = 63 - x.leading_zeros() as i32; // 0..=62
-                                             // Shift so that msb lands on 30 or 31 with an even shift count.
+    let msb = 63 - leading_zeros_u64(x as u64) as i32; // 0..=62
+                                                       // Shift so that msb lands on 30 or 31 with an even shift count.
     let mut shift = msb - 30;
     if shift & 1 != 0 {
         shift -= 1; // msb lands on 31

@@ -14,7 +14,7 @@ use super::mat3::Mat3;
 use super::q::{round_shift, sat32, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
-use super::wide::{mul_i32, mul_u32};
+use super::wide::{leading_zeros_u64, mul_i32, mul_u32};
 
 /// A unit quaternion [w, x, y, z] in Q30.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -458,7 +458,7 @@ impl Quat {
         if m == 0 {
             return None;
         }
-        let msb = 63 - m.leading_zeros() as i32;
+        let msb = 63 - leading_zeros_u64(m) as i32;
         let s = msb - 29;
         let b: [i64; 4] = if s > 0 {
             q.map(|c| round_shift(c, s as u32))

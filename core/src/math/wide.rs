@@ -123,6 +123,44 @@ pub const fn leading_zeros(x: u32) -> u32 {
     }
 }
 
+/// The number of leading zero bits of a u64 (64 for 0), as `u64::leading_zeros`; on
+/// Armv6-M from the two halves by [`leading_zeros_by_halving`] (the compiler's form
+/// calls `__clzsi2` for each).
+#[inline(always)]
+pub const fn leading_zeros_u64(x: u64) -> u32 {
+    #[cfg(armv6m)]
+    {
+        let hi = (x >> 32) as u32;
+        if hi != 0 {
+            leading_zeros_by_halving(hi)
+        } else {
+            32 + leading_zeros_by_halving(x as u32)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        x.leading_zeros()
+    }
+}
+
+/// a · b exactly for an i32 `a` and an i64 `b` of at most 2³² in magnitude, when
+/// |a·b| ≤ 2⁶² (Madgwick's gradient: a quaternion component times a difference of two
+/// unit vectors' components, |b| ≤ 2 in Q30). b = 2·(b >> 1) + (b & 1) with b >> 1 in
+/// the i32 range: one [`mul_i32`] and an add, where the i64 product is a call to
+/// `__aeabi_lmul` on Armv6-M.
+#[inline(always)]
+pub const fn mul_i32_i33(a: i32, b: i64) -> i64 {
+    #[cfg(armv6m)]
+    {
+        let odd = if b & 1 != 0 { a as i64 } else { 0 };
+        2 * mul_i32(a, (b >> 1) as i32) + odd
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b
+    }
+}
+
 /// [`leading_zeros`] by halving (the Armv6-M form; compiled everywhere so that the host
 /// tests check it): each test shifts the leading one up by 16, 8, 4, 2, 1 if it lies
 /// below that many bits from the top.
@@ -181,6 +219,31 @@ mod tests {
         assert_eq!(leading_zeros_by_halving(0), 32);
         assert_eq!(leading_zeros_by_halving(u32::MAX), 0);
         assert_eq!(leading_zeros(12_345), 12_345u32.leading_zeros());
+        for x in [0u64, 1, 1 << 31, 1 << 32, (1 << 32) + 7, 1 << 62, u64::MAX] {
+            assert_eq!(leading_zeros_u64(x), x.leading_zeros(), "{x:#x}");
+        }
+    }
+
+    #[test]
+    fn the_i33_product_is_exact() {
+        for a in [i32::MIN, -(1 << 30), -3, 0, 1, 1 << 30, i32::MAX] {
+            for b in [
+                -(1i64 << 31) - 1,
+                -(1 << 31),
+                -7,
+                -1,
+                0,
+                1,
+                5,
+                1 << 31,
+                (1 << 31) + 1,
+            ] {
+                let want = a as i64 * b;
+                let odd = if b & 1 != 0 { a as i64 } else { 0 };
+                assert_eq!(2 * mul_i32_halves(a, (b >> 1) as i32) + odd, want);
+                assert_eq!(mul_i32_i33(a, b), want);
+            }
+        }
     }
 
     #[test]
