@@ -84,8 +84,8 @@ impl Correction for MahonyCorrection {
     const INTEGRATION: Integration = Integration::StepQ36;
 
     fn rate_correction(&mut self, q: Quat, s: &ImuSample, dt: u32) -> [i64; 3] {
-        // One Newton step: â is exact in direction, short by ≤ 3.4·10⁻⁶ in length, so e
-        // (and k_p) is at most that fraction smaller.
+        // One Newton step from a finer seed: â is exact in direction, its length within
+        // 2·10⁻⁸ of 1, so e (and k_p) is off by at most that fraction.
         let Some(a) = s.accel.and_then(|a| a.direction_once()) else {
             // No direction to correct toward: the integral term still applies.
             return self.integral.map(|v| round_shift(v, GUARD));

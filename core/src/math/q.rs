@@ -144,6 +144,111 @@ const INV_SQRT_EDGES: [i64; 25] = [
     536_870_912,
 ];
 
+/// 1/√u at u = 1 + i/32 (i = 0…96), u in [1, 4], in Q30: the seed of
+/// [`inv_sqrt_q60_once`], whose one Newton step needs a closer start than the 25-entry
+/// [`INV_SQRT_EDGES`]: the chord over a cell of h = 1/32 lies above 1/√u by at most
+/// h²·f''/8 = 9.2·10⁻⁵ relative (at u = 1), which the step takes to 1.3·10⁻⁸. 388 B of
+/// flash.
+const INV_SQRT_FINE: [u32; 97] = [
+    1_073_741_824,
+    1_057_347_856,
+    1_041_682_578,
+    1_026_693_558,
+    1_012_333_500,
+    998_559_613,
+    985_333_074,
+    972_618_566,
+    960_383_883,
+    948_599_586,
+    937_238_702,
+    926_276_469,
+    915_690_104,
+    905_458_609,
+    895_562_589,
+    885_984_104,
+    876_706_528,
+    867_714_429,
+    858_993_459,
+    850_530_263,
+    842_312_387,
+    834_328_203,
+    826_566_842,
+    819_018_128,
+    811_672_525,
+    804_521_086,
+    797_555_404,
+    790_767_575,
+    784_150_157,
+    777_696_137,
+    771_398_898,
+    765_252_196,
+    759_250_125,
+    753_387_102,
+    747_657_839,
+    742_057_327,
+    736_580_814,
+    731_223_792,
+    725_981_977,
+    720_851_298,
+    715_827_883,
+    710_908_045,
+    706_088_274,
+    701_365_222,
+    696_735_698,
+    692_196_655,
+    687_745_184,
+    683_378_504,
+    679_093_957,
+    674_889_000,
+    670_761_200,
+    666_708_225,
+    662_727_842,
+    658_817_909,
+    654_976_372,
+    651_201_261,
+    647_490_682,
+    643_842_818,
+    640_255_922,
+    636_728_315,
+    633_258_380,
+    629_844_563,
+    626_485_368,
+    623_179_354,
+    619_925_131,
+    616_721_362,
+    613_566_757,
+    610_460_069,
+    607_400_100,
+    604_385_689,
+    601_415_717,
+    598_489_102,
+    595_604_800,
+    592_761_802,
+    589_959_130,
+    587_195_840,
+    584_471_019,
+    581_783_781,
+    579_133_272,
+    576_518_662,
+    573_939_147,
+    571_393_950,
+    568_882_316,
+    566_403_514,
+    563_956_835,
+    561_541_591,
+    559_157_115,
+    556_802_759,
+    554_477_894,
+    552_181_909,
+    549_914_212,
+    547_674_226,
+    545_461_392,
+    543_275_165,
+    541_115_017,
+    538_980_433,
+    536_870_912,
+];
+
 /// 1/√x for a positive value `x` given as raw bits with `frac` fraction bits
 /// (0 ≤ frac ≤ 62), returned as a mantissa in Q30 in [0.5, 1] and a binary exponent e,
 /// so that 1/√x = mantissa · 2^e. Returns `None` for x ≤ 0.
@@ -217,21 +322,50 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
 /// 4·10⁻⁹). `None` outside the range.
 #[inline]
 pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
-    inv_sqrt_q60_steps::<2>(n)
+    inv_sqrt_q60_steps::<2>(n, seed_coarse)
 }
 
-/// [`inv_sqrt_q60`] with one Newton step instead of two: relative error at most
-/// 3.4·10⁻⁶ (1.5·e² of the seed's 1.5·10⁻³), always low (a Newton step for 1/√u never
-/// overshoots), three products fewer. For a scale whose size hardly matters: Mahony's
-/// accelerometer direction, whose cross product with the predicted up is then 3.4·10⁻⁶
-/// short at most, a gain k_p lower by that fraction.
+/// [`inv_sqrt_q60`] with one Newton step instead of two, from the finer seed
+/// [`INV_SQRT_FINE`]: relative error at most 1.3·10⁻⁸ before the Q30 rounding of the
+/// step (1.5·e² of the seed's 9.2·10⁻⁵; measured below 2·10⁻⁸), three products fewer.
+/// For a scale whose size hardly matters: Mahony's accelerometer direction, whose cross
+/// product with the predicted up then differs from the exact one by that fraction, a
+/// gain k_p changed by as much.
 #[inline]
 pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
-    inv_sqrt_q60_steps::<1>(n)
+    inv_sqrt_q60_steps::<1>(n, |off| {
+        // Cell (u − 1)·32 < 96, the position in 25 bits.
+        let idx = (off >> 25) as usize;
+        let pos = (off & ((1 << 25) - 1)) as i32;
+        let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
+            return None; // unreachable: idx ≤ 95
+        };
+        // |hi − lo| < 2^24, pos < 2^25: the product < 2^49.
+        Some((lo as i64 + (mul_i32(hi as i32 - lo as i32, pos) >> 25)) as u32)
+    })
 }
 
+/// The seed of [`inv_sqrt_q60`] in the 25-entry [`INV_SQRT_EDGES`] for off = u − 1
+/// (Q30, [0, 3·2^30)).
 #[inline(always)]
-fn inv_sqrt_q60_steps<const STEPS: u32>(n: u64) -> Option<(i32, u32)> {
+fn seed_coarse(off: u32) -> Option<u32> {
+    // Cell (u − 1)·8 < 24, the position in 27 bits.
+    let idx = (off >> 27) as usize;
+    let pos = (off & ((1 << 27) - 1)) as i32;
+    let (Some(&lo), Some(&hi)) = (INV_SQRT_EDGES.get(idx), INV_SQRT_EDGES.get(idx + 1)) else {
+        return None; // unreachable: idx ≤ 23
+    };
+    // |hi − lo| < 2^26, pos < 2^27: the product < 2^53.
+    Some((lo + (mul_i32((hi - lo) as i32, pos) >> 27)) as u32)
+}
+
+/// The shared body of [`inv_sqrt_q60`] and [`inv_sqrt_q60_once`]: the even
+/// normalisation, the seed for off = u − 1, `STEPS` Newton steps.
+#[inline(always)]
+fn inv_sqrt_q60_steps<const STEPS: u32>(
+    n: u64,
+    seed: impl Fn(u32) -> Option<u32>,
+) -> Option<(i32, u32)> {
     if !(1 << 58..1 << 62).contains(&n) {
         return None;
     }
@@ -242,14 +376,7 @@ fn inv_sqrt_q60_steps<const STEPS: u32>(n: u64) -> Option<(i32, u32)> {
     } else {
         ((n >> 30) as u32, 30)
     };
-    let off = u - (1 << 30); // [0, 3·2^30): cell (u − 1)·8 < 24, position in 27 bits
-    let idx = (off >> 27) as usize;
-    let pos = (off & ((1 << 27) - 1)) as i32;
-    let (Some(&lo), Some(&hi)) = (INV_SQRT_EDGES.get(idx), INV_SQRT_EDGES.get(idx + 1)) else {
-        return None; // unreachable: idx ≤ 23
-    };
-    // |hi − lo| < 2^26, pos < 2^27: the product < 2^53.
-    let mut y = (lo + (mul_i32((hi - lo) as i32, pos) >> 27)) as u32;
+    let mut y = seed(u - (1 << 30))?; // [0, 3·2^30)
     for _ in 0..STEPS {
         // As in `inv_sqrt`: y ≤ 1.03·2^30, u < 2^32, every factor positive and below
         // 2^32, 3 − u·y² in (0, 2^32): u32 products, no overflow.
@@ -324,6 +451,15 @@ mod tests {
     }
 
     #[test]
+    fn fine_seed_table_is_inverse_sqrt_at_the_cell_edges() {
+        for (i, &s) in INV_SQRT_FINE.iter().enumerate() {
+            let u = 1.0 + i as f64 / 32.0;
+            let want = (1.0 / u.sqrt()) * (1u64 << 30) as f64;
+            assert!((s as f64 - want).abs() <= 0.5, "entry {i}: {s} vs {want}");
+        }
+    }
+
+    #[test]
     fn inv_sqrt_matches_f64_over_many_decades() {
         for frac in [0u32, 20, 23, 25, 30, 31, 60] {
             let mut x: i64 = 1;
@@ -360,18 +496,17 @@ mod tests {
             n += n / 997 + 12_345;
         }
         assert!(worst < 4e-9, "{worst}");
-        // One step: within 3.4·10⁻⁶ plus rounding, never above 1/√n by more than that.
-        let (mut worst, mut high) = (0.0f64, 0.0f64);
+        // One step from the fine seed: within 1.3·10⁻⁸ plus rounding.
+        let mut worst = 0.0f64;
         let mut n: u64 = 1 << 58;
         while n < 1 << 62 {
             let (y, s) = inv_sqrt_q60_once(n).unwrap();
             let got = y as f64 * 2f64.powi(30 - s as i32);
             let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
             worst = worst.max(((got - want) / want).abs());
-            high = high.max((got - want) / want);
             n += n / 997 + 12_345;
         }
-        assert!(worst < 3.5e-6 && high < 4e-9, "{worst} {high}");
+        assert!(worst < 2e-8, "{worst}");
         assert_eq!(inv_sqrt_q60_once(1 << 62), None);
         assert_eq!(inv_sqrt_q60((1 << 58) - 1), None);
         assert_eq!(inv_sqrt_q60(1 << 62), None);

@@ -114,10 +114,11 @@ impl<F: LeEqU32> Vec3<FixedI32<F>> {
         self.scaled_by(super::q::inv_sqrt_q60)
     }
 
-    /// [`Self::direction`] with one Newton step ([`super::q::inv_sqrt_q60_once`]): the
-    /// direction is the same to the Q30 rounding (every component is scaled by one
-    /// factor), the length is 1 − ε with 0 ≤ ε ≤ 3.4·10⁻⁶. For Mahony's error â × v,
-    /// where ε only lowers k_p by that fraction; three products fewer.
+    /// [`Self::direction`] with one Newton step from a finer seed
+    /// ([`super::q::inv_sqrt_q60_once`]): the direction is the same to the Q30 rounding
+    /// (every component is scaled by one factor), the length is 1 + ε with |ε| < 2·10⁻⁸.
+    /// For Mahony's error â × v, where ε only changes k_p by that fraction; three
+    /// products fewer.
     pub fn direction_once(self) -> Option<Vec3<Q30>> {
         self.scaled_by(super::q::inv_sqrt_q60_once)
     }
@@ -263,12 +264,12 @@ mod tests {
             }
         }
         assert!(worst <= 4, "{worst} Q30 units");
-        // One Newton step: the same direction, the length short by at most 3.4·10⁻⁶.
+        // One Newton step: the same direction, the length within 2·10⁻⁸.
         for v in [[0.3, 9.7, -1.1], [1e-7, -2e-7, 3e-7], [-63.9, 63.9, -63.9]] {
             let v = Vec3::<Rate>::from_f64(v);
             let (a, b) = (v.direction_once().unwrap(), v.normalize().unwrap());
             let n = a.dot_q60(a) as f64 / 2f64.powi(60);
-            assert!((0.0..=7e-6).contains(&(1.0 - n)), "|a|² = {n}");
+            assert!((1.0 - n).abs() < 5e-8, "|a|² = {n}");
             let c = a.cross(b).to_f64();
             assert!(c.iter().all(|x| x.abs() < 8e-9), "{c:?}");
         }
