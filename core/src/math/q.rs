@@ -325,8 +325,8 @@ pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
     inv_sqrt_q60_steps::<2>(n, seed_coarse)
 }
 
-/// [`inv_sqrt_q60`] with one Newton step instead of two, from the finer seed
-/// [`INV_SQRT_FINE`]: relative error at most 1.3·10⁻⁸ before the Q30 rounding of the
+/// [`inv_sqrt_q60`] with one Newton step instead of two, from a finer seed (97 entries,
+/// 1/√u at u = 1 + i/32): relative error at most 1.3·10⁻⁸ before the Q30 rounding of the
 /// step (1.5·e² of the seed's 9.2·10⁻⁵; measured below 2·10⁻⁸), three products fewer.
 /// For a scale whose size hardly matters: Mahony's accelerometer direction, whose cross
 /// product with the predicted up then differs from the exact one by that fraction, a
