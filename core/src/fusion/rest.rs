@@ -227,11 +227,15 @@ fn squared(threshold: i32) -> u64 {
 /// |a − b| < th (Euclidean), with a, b in guarded units (|a − b| < 2^52, see
 /// [`low_pass`]), th ≥ 0 in the unguarded format's raw bits and `th2` its [`squared`].
 fn below(a: [i64; 3], b: [i64; 3], th: u32, th2: u64) -> bool {
-    let d = [0, 1, 2].map(|i| ((a[i] - b[i]) >> GUARD).unsigned_abs());
-    // Any component at or above the threshold decides alone; otherwise each is below
-    // th < 2^31, its square one 32 × 32-bit product below 2^62, and three sum in u64.
-    if d.iter().any(|&v| v >= th as u64) {
-        return false;
+    // Any component at or above the threshold decides alone (tested as each is formed:
+    // in motion the first usually does); otherwise each is below th < 2^31, its square
+    // one 32 × 32-bit product below 2^62, and three sum in u64.
+    let mut d = [0u64; 3];
+    for i in 0..3 {
+        d[i] = ((a[i] - b[i]) >> GUARD).unsigned_abs();
+        if d[i] >= th as u64 {
+            return false;
+        }
     }
     let sq = |v: u64| mul_u32(v as u32, v as u32);
     sq(d[0]) + sq(d[1]) + sq(d[2]) < th2
