@@ -14,7 +14,7 @@
 
 use crate::imu::ImuSample;
 use crate::math::q::{round_shift, sat32};
-use crate::math::wide::{mul_i32, mul_i32_small, mul_i32_u32, mul_u32};
+use crate::math::wide::{mul_i32, mul_i32_small, mul_i32_u32, mul_u32, mul_u32_small};
 use crate::math::{Quat, Rate, Vec3};
 use fixed::types::I16F16;
 
@@ -123,7 +123,13 @@ impl Correction for MahonyCorrection {
 /// k_i·dt in Q46 when it fits i32 (Q16 × Q32 = Q48, |·| < 2^63, rounded by two bits
 /// without an add that could wrap).
 fn ki_dt_q46(ki: i32, dt: u32) -> Option<i32> {
-    let v = ((mul_i32_u32(ki, dt) >> 1) + 1) >> 1;
+    // A gain ≥ 0 as u32: the same product, two MULS on the M0 for k_i < 1 (Q16 < 2^16).
+    let p = if ki >= 0 {
+        mul_u32_small(dt, ki as u32) as i64
+    } else {
+        mul_i32_u32(ki, dt)
+    };
+    let v = ((p >> 1) + 1) >> 1;
     (v == v as i32 as i64).then_some(v as i32)
 }
 

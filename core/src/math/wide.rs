@@ -92,6 +92,26 @@ pub const fn mul_i32_small(a: i32, b: u32) -> i64 {
     }
 }
 
+/// a · b exactly for u32 `a` and `b`, where `b` is often below 2¹⁶ (a gain such as
+/// Mahony's k_i in Q16): on Armv6-M such a `b` takes two MULS instead of four,
+/// elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_u32_small(a: u32, b: u32) -> u64 {
+    #[cfg(armv6m)]
+    {
+        if b < 1 << 16 {
+            // (a >> 16)·b and (a & 0xFFFF)·b are below 2³² each.
+            ((((a >> 16) * b) as u64) << 16) + ((a & 0xFFFF) * b) as u64
+        } else {
+            mul_u32_halves(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as u64 * b as u64
+    }
+}
+
 /// a · b for b ∈ [−2¹⁵, 2¹⁵) from a's 16-bit halves: |a₁b| ≤ 2³⁰ and |a₀b| < 2³¹ fit
 /// i32, and a·b = a₁b·2¹⁶ + a₀b.
 #[inline(always)]
@@ -274,6 +294,10 @@ mod tests {
                 assert_eq!(mul_i32_short(a, b) as i128, a as i128 * b as i128);
                 if b >= 0 {
                     assert_eq!(mul_i32_small(a, ub) as i128, a as i128 * b as i128);
+                }
+                assert_eq!(mul_u32_small(ua, ub) as u128, ua as u128 * ub as u128);
+                for u in [0u32, 1, 512, 65_535] {
+                    assert_eq!(mul_u32_small(ua, u) as u128, ua as u128 * u as u128);
                 }
                 for s in [-(1 << 15), -1, 0, 1, 12_345, (1 << 15) - 1] {
                     assert_eq!(mul_i32_by_i16(a, s) as i128, a as i128 * s as i128);
