@@ -14,7 +14,7 @@ use super::mat3::Mat3;
 use super::q::{round_shift, sat32, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
-use super::wide::{mul_i32, mul_u32};
+use super::wide::{leading_zeros_u64, mul_i32, mul_u32};
 
 /// A unit quaternion [w, x, y, z] in Q30.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -215,6 +215,7 @@ impl Quat {
 
     /// R(q)ᵀ ẑ: the world's up direction seen in the rotated (camera) frame, the third
     /// row of R(q) — what an accelerometer at rest measures, normalised.
+    #[inline]
     pub fn up_in_body(self) -> Vec3<Q30> {
         let [w, x, y, z] = self.to_bits();
         // Sums of two products of near-unit components (< 2^62): plain adds. No clamp:
@@ -463,7 +464,7 @@ impl Quat {
         if m == 0 {
             return None;
         }
-        let msb = 63 - m.leading_zeros() as i32;
+        let msb = 63 - leading_zeros_u64(m) as i32;
         let s = msb - 29;
         let b: [i64; 4] = if s > 0 {
             q.map(|c| round_shift(c, s as u32))

@@ -54,6 +54,153 @@ pub const fn mul_i32_u32(a: i32, b: u32) -> i64 {
     }
 }
 
+/// a · b exactly for any i32, where `b` is often in [−2¹⁵, 2¹⁵) (a small correction such
+/// as the step's α): on Armv6-M such a `b` takes two MULS instead of four (one
+/// comparison picks the form), elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_i32_short(a: i32, b: i32) -> i64 {
+    #[cfg(armv6m)]
+    {
+        if (b as u32).wrapping_add(1 << 15) < 1 << 16 {
+            mul_i32_by_i16(a, b)
+        } else {
+            mul_i32_halves(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b as i64
+    }
+}
+
+/// a · b exactly for an i32 `a` and a `b` ≥ 0, where `b` is often below 2¹⁶ (θ²/6 of a
+/// step, a gain below 1 in Q16): on Armv6-M such a `b` takes two MULS instead of four,
+/// elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_i32_small(a: i32, b: u32) -> i64 {
+    #[cfg(armv6m)]
+    {
+        if b < 1 << 16 {
+            mul_i32_by_u16(a, b)
+        } else {
+            mul_i32_u32(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b as i64
+    }
+}
+
+/// a · b exactly for u32 `a` and `b`, where `b` is often below 2¹⁶ (a gain such as
+/// Mahony's k_i in Q16): on Armv6-M such a `b` takes two MULS instead of four,
+/// elsewhere one multiply.
+#[inline(always)]
+pub const fn mul_u32_small(a: u32, b: u32) -> u64 {
+    #[cfg(armv6m)]
+    {
+        if b < 1 << 16 {
+            // (a >> 16)·b and (a & 0xFFFF)·b are below 2³² each.
+            ((((a >> 16) * b) as u64) << 16) + ((a & 0xFFFF) * b) as u64
+        } else {
+            mul_u32_halves(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as u64 * b as u64
+    }
+}
+
+/// a · b for b ∈ [−2¹⁵, 2¹⁵) from a's 16-bit halves: |a₁b| ≤ 2³⁰ and |a₀b| < 2³¹ fit
+/// i32, and a·b = a₁b·2¹⁶ + a₀b.
+#[inline(always)]
+pub const fn mul_i32_by_i16(a: i32, b: i32) -> i64 {
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    (((a1 * b) as i64) << 16) + (a0 * b) as i64
+}
+
+/// a · b for b ∈ [0, 2¹⁶) from a's 16-bit halves: |a₁b| ≤ 2¹⁵(2¹⁶ − 1) < 2³¹ fits i32,
+/// a₀b < 2³² fits u32, and a·b = a₁b·2¹⁶ + a₀b.
+#[inline(always)]
+pub const fn mul_i32_by_u16(a: i32, b: u32) -> i64 {
+    let (a1, a0) = (a >> 16, (a & 0xFFFF) as u32);
+    (((a1 * b as i32) as i64) << 16) + a0.wrapping_mul(b) as i64
+}
+
+/// The number of leading zero bits of `x` (32 for 0), as `u32::leading_zeros`. Armv6-M
+/// has no CLZ instruction and the compiler calls `__clzsi2`, a branch-free routine of
+/// about 35 instructions; there it is found by halving the range (five tests, about 20).
+#[inline(always)]
+pub const fn leading_zeros(x: u32) -> u32 {
+    #[cfg(armv6m)]
+    {
+        leading_zeros_by_halving(x)
+    }
+    #[cfg(not(armv6m))]
+    {
+        x.leading_zeros()
+    }
+}
+
+/// The number of leading zero bits of a u64 (64 for 0), as `u64::leading_zeros`; on
+/// Armv6-M from the two halves by [`leading_zeros_by_halving`] (the compiler's form
+/// calls `__clzsi2` for each).
+#[inline(always)]
+pub const fn leading_zeros_u64(x: u64) -> u32 {
+    #[cfg(armv6m)]
+    {
+        let hi = (x >> 32) as u32;
+        if hi != 0 {
+            leading_zeros_by_halving(hi)
+        } else {
+            32 + leading_zeros_by_halving(x as u32)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        x.leading_zeros()
+    }
+}
+
+/// a · b exactly for an i32 `a` and an i64 `b` of at most 2³² in magnitude, when
+/// |a·b| ≤ 2⁶² (Madgwick's gradient: a quaternion component times a difference of two
+/// unit vectors' components, |b| ≤ 2 in Q30). b = 2·(b >> 1) + (b & 1) with b >> 1 in
+/// the i32 range: one [`mul_i32`] and an add, where the i64 product is a call to
+/// `__aeabi_lmul` on Armv6-M.
+#[inline(always)]
+pub const fn mul_i32_i33(a: i32, b: i64) -> i64 {
+    #[cfg(armv6m)]
+    {
+        let odd = if b & 1 != 0 { a as i64 } else { 0 };
+        2 * mul_i32(a, (b >> 1) as i32) + odd
+    }
+    #[cfg(not(armv6m))]
+    {
+        a as i64 * b
+    }
+}
+
+/// [`leading_zeros`] by halving (the Armv6-M form; compiled everywhere so that the host
+/// tests check it): each test shifts the leading one up by 16, 8, 4, 2, 1 if it lies
+/// below that many bits from the top.
+#[inline(always)]
+pub const fn leading_zeros_by_halving(x: u32) -> u32 {
+    if x == 0 {
+        return 32;
+    }
+    let (mut x, mut n) = (x, 0);
+    let mut k = 16;
+    while k > 0 {
+        if x >> (32 - k) == 0 {
+            n += k;
+            x <<= k;
+        }
+        k >>= 1;
+    }
+    n
+}
+
 /// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
 /// host tests check it).
 #[inline(always)]
@@ -83,6 +230,43 @@ mod tests {
     use super::*;
 
     #[test]
+    fn leading_zeros_by_halving_is_exact() {
+        for k in 0..32 {
+            for x in [1u32 << k, (1u32 << k) | 1, (1u32 << k).wrapping_mul(3) | 5] {
+                assert_eq!(leading_zeros_by_halving(x), x.leading_zeros(), "{x:#x}");
+            }
+        }
+        assert_eq!(leading_zeros_by_halving(0), 32);
+        assert_eq!(leading_zeros_by_halving(u32::MAX), 0);
+        assert_eq!(leading_zeros(12_345), 12_345u32.leading_zeros());
+        for x in [0u64, 1, 1 << 31, 1 << 32, (1 << 32) + 7, 1 << 62, u64::MAX] {
+            assert_eq!(leading_zeros_u64(x), x.leading_zeros(), "{x:#x}");
+        }
+    }
+
+    #[test]
+    fn the_i33_product_is_exact() {
+        for a in [i32::MIN, -(1 << 30), -3, 0, 1, 1 << 30, i32::MAX] {
+            for b in [
+                -(1i64 << 31) - 1,
+                -(1 << 31),
+                -7,
+                -1,
+                0,
+                1,
+                5,
+                1 << 31,
+                (1 << 31) + 1,
+            ] {
+                let want = a as i64 * b;
+                let odd = if b & 1 != 0 { a as i64 } else { 0 };
+                assert_eq!(2 * mul_i32_halves(a, (b >> 1) as i32) + odd, want);
+                assert_eq!(mul_i32_i33(a, b), want);
+            }
+        }
+    }
+
+    #[test]
     fn products_are_exact_at_the_extremes() {
         let vals = [
             i32::MIN,
@@ -107,6 +291,20 @@ mod tests {
                 assert_eq!(mul_u32(ua, ub) as u128, want);
                 assert_eq!(mul_u32_halves(ua, ub) as u128, want);
                 assert_eq!(mul_i32_u32(a, ub) as i128, a as i128 * ub as i128);
+                assert_eq!(mul_i32_short(a, b) as i128, a as i128 * b as i128);
+                if b >= 0 {
+                    assert_eq!(mul_i32_small(a, ub) as i128, a as i128 * b as i128);
+                }
+                assert_eq!(mul_u32_small(ua, ub) as u128, ua as u128 * ub as u128);
+                for u in [0u32, 1, 512, 65_535] {
+                    assert_eq!(mul_u32_small(ua, u) as u128, ua as u128 * u as u128);
+                }
+                for s in [-(1 << 15), -1, 0, 1, 12_345, (1 << 15) - 1] {
+                    assert_eq!(mul_i32_by_i16(a, s) as i128, a as i128 * s as i128);
+                }
+                for u in [0u32, 1, 32_768, 65_535] {
+                    assert_eq!(mul_i32_by_u16(a, u) as i128, a as i128 * u as i128);
+                }
             }
         }
     }
