@@ -5,27 +5,11 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use gyrowarp_core::fusion::{FusionParams, OrientationFilter, Vqf, VqfParams};
-use gyrowarp_core::imu::ImuSample;
 use std::hint::black_box;
 
-const DT: f64 = 0.0035;
-const N: usize = 4096;
-
-fn samples() -> Vec<([f64; 3], [f64; 3], [f64; 3])> {
-    (0..N)
-        .map(|k| {
-            let t = k as f64 * DT;
-            let g = [
-                0.3 * (1.1 * t).sin(),
-                -0.2 * (0.7 * t).cos(),
-                0.5 * (0.3 * t).sin(),
-            ];
-            let a = [0.4 * (2.0 * t).sin(), 0.3, 9.8];
-            let m = [20.0 * t.cos(), 20.0 * t.sin(), -40.0];
-            (g, a, m)
-        })
-        .collect()
-}
+#[path = "support/vqf_stream.rs"]
+mod vqf_stream;
+use vqf_stream::{core_samples, samples, DT, N};
 
 fn bench(c: &mut Criterion) {
     // criterion draws its plots through plotters, whose text needs the shipped font.
@@ -33,13 +17,7 @@ fn bench(c: &mut Criterion) {
     let data = samples();
     for mag in [false, true] {
         let dim = if mag { "9D" } else { "6D" };
-        let core: Vec<ImuSample> = data
-            .iter()
-            .enumerate()
-            .map(|(k, (g, a, m))| {
-                ImuSample::from_f64(k as f64 * DT, *g, Some(*a), mag.then_some(*m))
-            })
-            .collect();
+        let core = core_samples(&data, mag);
         c.bench_function(&format!("gyrowarp fixed vqf update {dim}"), |b| {
             let mut f = Vqf::new(FusionParams::default(), VqfParams::default());
             let mut k = 0usize;

@@ -11,43 +11,25 @@
 //! difference of their update counts (which cancels the start-up).
 
 use gyrowarp_core::fusion::{FusionParams, OrientationFilter, Vqf, VqfParams};
-use gyrowarp_core::imu::ImuSample;
 use gyrowarp_core::time::Instant;
 use std::hint::black_box;
 
-const DT: f64 = 0.0035;
-const N: usize = 4096;
+#[path = "../benches/support/vqf_stream.rs"]
+mod vqf_stream;
+use vqf_stream::{core_samples, samples, DT, N};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map_or("core6", String::as_str);
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(8192);
     let mag = which.ends_with('9');
-    let data: Vec<_> = (0..N)
-        .map(|k| {
-            let t = k as f64 * DT;
-            let g = [
-                0.3 * (1.1 * t).sin(),
-                -0.2 * (0.7 * t).cos(),
-                0.5 * (0.3 * t).sin(),
-            ];
-            let a = [0.4 * (2.0 * t).sin(), 0.3, 9.8];
-            let m = [20.0 * t.cos(), 20.0 * t.sin(), -40.0];
-            (g, a, m)
-        })
-        .collect();
+    let data = samples();
     if which.starts_with("core") {
-        let samples: Vec<ImuSample> = data
-            .iter()
-            .enumerate()
-            .map(|(k, (g, a, m))| {
-                ImuSample::from_f64(k as f64 * DT, *g, Some(*a), mag.then_some(*m))
-            })
-            .collect();
+        let core = core_samples(&data, mag);
         let mut f = Vqf::new(FusionParams::default(), VqfParams::default());
         let period = (N as f64 * DT * 1e9) as i64;
         for k in 0..n {
-            let mut s = samples[k % N];
+            let mut s = core[k % N];
             s.t = Instant::from_nanos(s.t.nanos() + (k / N) as i64 * period);
             let _ = black_box(f.update(black_box(&s)));
         }

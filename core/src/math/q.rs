@@ -559,28 +559,25 @@ mod tests {
 
     #[test]
     fn inv_sqrt_q60_over_its_range() {
-        let mut worst = 0.0f64;
-        let mut n: u64 = 1 << 58;
-        while n < 1 << 62 {
-            let (y, s) = inv_sqrt_q60(n).unwrap();
-            // (c·y) >> s = c/√n for c = 2^30 (any raw c scales alike).
-            let got = y as f64 * 2f64.powi(30 - s as i32);
-            let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
-            worst = worst.max(((got - want) / want).abs());
-            n += n / 997 + 12_345;
-        }
-        assert!(worst < 4e-9, "{worst}");
+        // The largest relative error of `f` over [2^58, 2^62).
+        let worst = |f: fn(u64) -> Option<(i32, u32)>| {
+            let mut worst = 0.0f64;
+            let mut n: u64 = 1 << 58;
+            while n < 1 << 62 {
+                let (y, s) = f(n).unwrap();
+                // (c·y) >> s = c/√n for c = 2^30 (any raw c scales alike).
+                let got = y as f64 * 2f64.powi(30 - s as i32);
+                let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
+                worst = worst.max(((got - want) / want).abs());
+                n += n / 997 + 12_345;
+            }
+            worst
+        };
+        let two = worst(inv_sqrt_q60);
+        assert!(two < 4e-9, "{two}");
         // One step from the fine seed: within 1.3·10⁻⁸ plus rounding.
-        let mut worst = 0.0f64;
-        let mut n: u64 = 1 << 58;
-        while n < 1 << 62 {
-            let (y, s) = inv_sqrt_q60_once(n).unwrap();
-            let got = y as f64 * 2f64.powi(30 - s as i32);
-            let want = 2f64.powi(30) * 2f64.powi(30) / (n as f64).sqrt();
-            worst = worst.max(((got - want) / want).abs());
-            n += n / 997 + 12_345;
-        }
-        assert!(worst < 2e-8, "{worst}");
+        let once = worst(inv_sqrt_q60_once);
+        assert!(once < 2e-8, "{once}");
         assert_eq!(inv_sqrt_q60_once(1 << 62), None);
         assert_eq!(inv_sqrt_q60((1 << 58) - 1), None);
         assert_eq!(inv_sqrt_q60(1 << 62), None);
