@@ -275,11 +275,9 @@ pub(crate) fn check_capacity(grid: MeshGrid, len: usize, stride: usize) -> Resul
     Ok(())
 }
 
-/// Moves each vertex by half the mean centre error of its (up to four) cells.
-///
-/// Cell row j's centre errors are computed from the unmoved vertex rows j and j + 1, and
-/// vertex row j is moved once the errors of cell rows j − 1 and j are known, so two rows
-/// of errors are all the memory it needs.
+/// Moves each vertex by half the mean centre error of its (up to four) cells
+/// ([`balance_rows`]), with cell (i, j)'s error the source of its centre less the mean
+/// of its corners.
 ///
 /// `centre(i, j, x, y, guess)` is the source of the centre (x, y) ([`Px`] raw) of cell
 /// (i, j), called row by row, i increasing (the exact solve, or the fast path's knots),
@@ -293,86 +291,126 @@ pub(crate) fn balance(
     scratch: &mut [[i32; 2]],
     mut centre: impl FnMut(u16, u16, i32, i32, i32) -> Result<[i32; 2], WarpError>,
 ) -> Result<(), WarpError> {
-    let cols = grid.cols as usize;
-    let rows = grid.rows as usize;
-    if scratch.len() < 2 * cols {
-        return Err(WarpError::MeshTooLarge {
-            cols: grid.cols as u32,
-            rows: grid.rows as u32,
-        });
-    }
-    let (prev, rest) = scratch.split_at_mut(cols);
-    let cur = &mut rest[..cols];
     let cell = (grid.cell as i32) << PX_FRAC;
     let half = cell / 2;
-    let at =
-        |out: &[Vertex], i: usize, j: usize| out.get(j * stride + i).copied().unwrap_or_default();
+    balance_rows(grid, out, stride, scratch, |j, top, bottom, row| {
+        let y = j as i32 * cell + half;
+        for (i, e) in row.iter_mut().enumerate() {
+            if let Some(mean) = corner_mean(top, bottom, i) {
+                let src = centre(i as u16, j as u16, i as i32 * cell + half, y, mean[1])?;
+                *e = cell_error(src, mean);
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Centre errors beyond ±4096 px (a vertex far off the sensor) are clamped, so that
+/// four of them sum in i32.
+pub(crate) const ERROR_CLAMP: i32 = 1 << 28;
+
+/// The mean of cell i's corners `top`[i], [i + 1], `bottom`[i], [i + 1] (Px raw), rounded
+/// half up; `None` past the row's end.
+#[inline(always)]
+pub(crate) fn corner_mean(top: &[Vertex], bottom: &[Vertex], i: usize) -> Option<[i32; 2]> {
+    let (t, b) = (top.get(i..i + 2)?, bottom.get(i..i + 2)?);
+    Some([
+        mean4(t[0].x, t[1].x, b[0].x, b[1].x),
+        mean4(t[0].y, t[1].y, b[0].y, b[1].y),
+    ])
+}
+
+/// A cell's centre error: its source less the mean of its corners, within
+/// ±[`ERROR_CLAMP`].
+#[inline(always)]
+pub(crate) fn cell_error(src: [i32; 2], mean: [i32; 2]) -> [i32; 2] {
+    [
+        src[0]
+            .saturating_sub(mean[0])
+            .clamp(-ERROR_CLAMP, ERROR_CLAMP),
+        src[1]
+            .saturating_sub(mean[1])
+            .clamp(-ERROR_CLAMP, ERROR_CLAMP),
+    ]
+}
+
+/// ⌊(a + b + c + d + 2) / 4⌋ in i32 for any i32 inputs: the quarters and the sum of
+/// the remainders (each quarter below 2²⁹ in magnitude, so the sum fits).
+#[inline(always)]
+fn mean4(a: i32, b: i32, c: i32, d: i32) -> i32 {
+    (a >> 2) + (b >> 2) + (c >> 2) + (d >> 2) + (((a & 3) + (b & 3) + (c & 3) + (d & 3) + 2) >> 2)
+}
+
+/// [`MeshFit::Balanced`]'s move of each vertex by half the mean centre error of its (up
+/// to four) cells, with cell row j's centre errors from `centres(j, top, bottom, row)`
+/// (the unmoved vertex rows j and j + 1; written into `row`, cols − 1 entries, each
+/// within ±[`ERROR_CLAMP`]; an error it returns ends the balancing).
+///
+/// Cell row j's errors need the unmoved vertex rows j and j + 1, and vertex row j moves
+/// once cell rows j − 1 and j are known: two rows of errors are all the memory.
+pub(crate) fn balance_rows(
+    grid: MeshGrid,
+    out: &mut [Vertex],
+    stride: usize,
+    scratch: &mut [[i32; 2]],
+    mut centres: impl FnMut(usize, &[Vertex], &[Vertex], &mut [[i32; 2]]) -> Result<(), WarpError>,
+) -> Result<(), WarpError> {
+    let cols = grid.cols as usize;
+    let rows = grid.rows as usize;
+    let too_small = WarpError::MeshTooLarge {
+        cols: grid.cols as u32,
+        rows: grid.rows as u32,
+    };
+    if scratch.len() < 2 * cols {
+        return Err(too_small);
+    }
+    let (prev, rest) = scratch.split_at_mut(cols);
+    let (mut prev, mut cur) = (&mut prev[..cols - 1], &mut rest[..cols - 1]);
     for j in 0..rows {
-        // Centre errors of cell row j (none below the last vertex row).
-        if j + 1 < rows {
-            #[allow(clippy::needless_range_loop)] // i indexes the vertices as well
-            for i in 0..cols - 1 {
-                let c = [
-                    at(out, i, j),
-                    at(out, i + 1, j),
-                    at(out, i, j + 1),
-                    at(out, i + 1, j + 1),
-                ];
-                let mean = |f: fn(&Vertex) -> i32| {
-                    let s: i64 = c.iter().map(|v| f(v) as i64).sum();
-                    (s + 2).div_euclid(4)
-                };
-                let (mx, my) = (mean(|v| v.x), mean(|v| v.y));
-                let x = i as i32 * cell + half;
-                let y = j as i32 * cell + half;
-                let src = centre(i as u16, j as u16, x, y, my as i32)?;
-                cur[i] = [
-                    crate::math::q::sat32(src[0] as i64 - mx),
-                    crate::math::q::sat32(src[1] as i64 - my),
-                ];
-            }
+        let below = j + 1 < rows;
+        if below {
+            let top = out.get(j * stride..j * stride + cols).ok_or(too_small)?;
+            let bottom = out
+                .get((j + 1) * stride..(j + 1) * stride + cols)
+                .ok_or(too_small)?;
+            centres(j, top, bottom, cur)?;
         }
-        for i in 0..cols {
-            let mut sum = [0i64; 2];
-            let mut n = 0i64;
-            let mut add = |e: [i32; 2]| {
-                sum[0] += e[0] as i64;
-                sum[1] += e[1] as i64;
-                n += 1;
+        let row = out
+            .get_mut(j * stride..j * stride + cols)
+            .ok_or(too_small)?;
+        // The cell rows around vertex row j: above (j − 1) and below (j).
+        let (a, b): (&[[i32; 2]], &[[i32; 2]]) = match (j > 0, below) {
+            (true, true) => (prev, cur),
+            (true, false) => (prev, prev),
+            _ => (cur, cur),
+        };
+        // Half the mean of n cells' errors is s / 2n, truncated toward zero: n = 4 for
+        // inner vertices of inner rows, 2 at an edge, 1 at a corner. A single cell row
+        // (the first and last vertex rows) is summed twice (a = b), which doubles both
+        // s and n: s / 8 inside a row, s / 4 at its ends, in every row.
+        // Vertex i gets (c[i − 1] + c[i]) / 8 with c[i] = a[i] + b[i] the column sum of
+        // cell i (none beyond the row's ends: there c is counted twice, / 4 of one).
+        // s / 2^k truncated toward zero, as shifts (no division on an M0): the bias
+        // 2^k − 1 for negative s; |s| ≤ 2³⁰, so the add cannot overflow.
+        let add = |v: &mut Vertex, s: [i32; 2], k: u32| {
+            let div = |s: i32| (s + ((s >> 31) & ((1 << k) - 1))) >> k;
+            v.x = v.x.saturating_add(div(s[0]));
+            v.y = v.y.saturating_add(div(s[1]));
+        };
+        let mut left: Option<[i32; 2]> = None;
+        for (i, v) in row.iter_mut().enumerate() {
+            let c = match (a.get(i), b.get(i)) {
+                (Some(p), Some(q)) => Some([p[0] + q[0], p[1] + q[1]]),
+                _ => None,
             };
-            if j > 0 {
-                if i > 0 {
-                    add(prev[i - 1]);
-                }
-                if i + 1 < cols {
-                    add(prev[i]);
-                }
+            match (left, c) {
+                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 3),
+                (Some(e), None) | (None, Some(e)) => add(v, e, 2),
+                (None, None) => {}
             }
-            if j + 1 < rows {
-                if i > 0 {
-                    add(cur[i - 1]);
-                }
-                if i + 1 < cols {
-                    add(cur[i]);
-                }
-            }
-            if let Some(v) = out.get_mut(j * stride + i) {
-                if n > 0 {
-                    // n is 1, 2 or 4 cells: constant divisors (shifts), not a 64-bit
-                    // division per vertex; the quotient truncates toward zero as s / 2n.
-                    let d = |s: i64| {
-                        (match n {
-                            1 => s / 2,
-                            2 => s / 4,
-                            _ => s / 8,
-                        }) as i32
-                    };
-                    v.x = v.x.saturating_add(d(sum[0]));
-                    v.y = v.y.saturating_add(d(sum[1]));
-                }
-            }
+            left = c;
         }
-        prev.copy_from_slice(cur);
+        core::mem::swap(&mut prev, &mut cur);
     }
     Ok(())
 }

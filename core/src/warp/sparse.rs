@@ -51,7 +51,10 @@ use crate::camera::{Camera, PX_FRAC};
 
 use super::fast::RowWalker;
 use super::knots::{KnotPoint, Knots};
-use super::mesh::{check_capacity, MeshGrid, MeshStats, Vertex, VertexStatus};
+use super::mesh::{
+    balance_rows, cell_error, check_capacity, corner_mean, MeshGrid, MeshStats, Vertex,
+    VertexStatus,
+};
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// Points per segment: nodes every 4th point of a row.
@@ -475,13 +478,10 @@ fn build(
     let half = cell / 2;
     balance_rows(grid, out, stride, scratch, |j, top, bottom, row| {
         centre_errors(j as i32 * cell + half, top, bottom, row, centres);
+        Ok(())
     })?;
     Ok(stats)
 }
-
-/// Centre errors beyond ±4096 px (a vertex far off the sensor) are clamped, so that
-/// four of them sum in i32.
-const ERROR_CLAMP: i32 = 1 << 28;
 
 /// Centre nodes every 8th cell: the centre *error* (exact − bilinear, the curvature of
 /// the mapping over a cell) varies slowly along a row, more slowly than the source.
@@ -508,15 +508,7 @@ fn centre_errors(
 ) {
     let n = row.len();
     let error = |i: usize, src: [i32; 2]| -> [i32; 2] {
-        let (Some(t), Some(b)) = (top.get(i..i + 2), bottom.get(i..i + 2)) else {
-            return [0; 2];
-        };
-        let mx = mean4(t[0].x, t[1].x, b[0].x, b[1].x);
-        let my = mean4(t[0].y, t[1].y, b[0].y, b[1].y);
-        [
-            src[0].saturating_sub(mx).clamp(-ERROR_CLAMP, ERROR_CLAMP),
-            src[1].saturating_sub(my).clamp(-ERROR_CLAMP, ERROR_CLAMP),
-        ]
+        corner_mean(top, bottom, i).map_or([0; 2], |mean| cell_error(src, mean))
     };
     let Some(last) = n.checked_sub(1) else {
         return;
@@ -600,91 +592,11 @@ fn centre_errors(
     }
 }
 
-/// ⌊(a + b + c + d + 2) / 4⌋ in i32 for any i32 inputs: the quarters and the sum of
-/// the remainders (each quarter below 2²⁹ in magnitude, so the sum fits).
-#[inline(always)]
-fn mean4(a: i32, b: i32, c: i32, d: i32) -> i32 {
-    (a >> 2) + (b >> 2) + (c >> 2) + (d >> 2) + (((a & 3) + (b & 3) + (c & 3) + (d & 3) + 2) >> 2)
-}
-
-/// [`MeshFit::Balanced`](super::MeshFit::Balanced)'s move of each vertex by half the
-/// mean centre error of its (up to four) cells, with cell row j's centre errors from
-/// `centres(j, top, bottom, row)` (the unmoved vertex rows j and j + 1; written into
-/// `row`, cols − 1 entries, each within ±[`ERROR_CLAMP`]).
-///
-/// Cell row j's errors need the unmoved vertex rows j and j + 1, and vertex row j moves
-/// once cell rows j − 1 and j are known: two rows of errors are all the memory.
-fn balance_rows(
-    grid: MeshGrid,
-    out: &mut [Vertex],
-    stride: usize,
-    scratch: &mut [[i32; 2]],
-    mut centres: impl FnMut(usize, &[Vertex], &[Vertex], &mut [[i32; 2]]),
-) -> Result<(), WarpError> {
-    let cols = grid.cols as usize;
-    let rows = grid.rows as usize;
-    let too_small = WarpError::MeshTooLarge {
-        cols: grid.cols as u32,
-        rows: grid.rows as u32,
-    };
-    if scratch.len() < 2 * cols {
-        return Err(too_small);
-    }
-    let (prev, rest) = scratch.split_at_mut(cols);
-    let (mut prev, mut cur) = (&mut prev[..cols - 1], &mut rest[..cols - 1]);
-    for j in 0..rows {
-        let below = j + 1 < rows;
-        if below {
-            let top = out.get(j * stride..j * stride + cols).ok_or(too_small)?;
-            let bottom = out
-                .get((j + 1) * stride..(j + 1) * stride + cols)
-                .ok_or(too_small)?;
-            centres(j, top, bottom, cur);
-        }
-        let row = out
-            .get_mut(j * stride..j * stride + cols)
-            .ok_or(too_small)?;
-        // The cell rows around vertex row j: above (j − 1) and below (j).
-        let (a, b): (&[[i32; 2]], &[[i32; 2]]) = match (j > 0, below) {
-            (true, true) => (prev, cur),
-            (true, false) => (prev, prev),
-            _ => (cur, cur),
-        };
-        // Half the mean of n cells' errors is s / 2n, truncated toward zero: n = 4 for
-        // inner vertices of inner rows, 2 at an edge, 1 at a corner. A single cell row
-        // (the first and last vertex rows) is summed twice (a = b), which doubles both
-        // s and n: s / 8 inside a row, s / 4 at its ends, in every row.
-        // Vertex i gets (c[i − 1] + c[i]) / 8 with c[i] = a[i] + b[i] the column sum of
-        // cell i (none beyond the row's ends: there c is counted twice, / 4 of one).
-        // s / 2^k truncated toward zero, as shifts (no division on an M0): the bias
-        // 2^k − 1 for negative s; |s| ≤ 2³⁰, so the add cannot overflow.
-        let add = |v: &mut Vertex, s: [i32; 2], k: u32| {
-            let div = |s: i32| (s + ((s >> 31) & ((1 << k) - 1))) >> k;
-            v.x = v.x.saturating_add(div(s[0]));
-            v.y = v.y.saturating_add(div(s[1]));
-        };
-        let mut left: Option<[i32; 2]> = None;
-        for (i, v) in row.iter_mut().enumerate() {
-            let c = match (a.get(i), b.get(i)) {
-                (Some(p), Some(q)) => Some([p[0] + q[0], p[1] + q[1]]),
-                _ => None,
-            };
-            match (left, c) {
-                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 3),
-                (Some(e), None) | (None, Some(e)) => add(v, e, 2),
-                (None, None) => {}
-            }
-            left = c;
-        }
-        core::mem::swap(&mut prev, &mut cur);
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::camera::CameraConfig;
+    use crate::warp::mesh::ERROR_CLAMP;
     use crate::warp::test_support::{build_fit as build, spinning};
     use crate::warp::MeshFit;
 
@@ -866,10 +778,11 @@ mod tests {
         balance_rows(grid, &mut v, 5, &mut scratch, |_, _, _, row| {
             row.iter_mut()
                 .for_each(|e| *e = [ERROR_CLAMP, -ERROR_CLAMP]);
+            Ok(())
         })
         .unwrap();
         assert_eq!(
-            balance_rows(grid, &mut v, 5, &mut [[0; 2]; 9], |_, _, _, _| {}),
+            balance_rows(grid, &mut v, 5, &mut [[0; 2]; 9], |_, _, _, _| Ok(())),
             Err(WarpError::MeshTooLarge { cols: 5, rows: 3 })
         );
     }
