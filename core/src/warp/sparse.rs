@@ -399,7 +399,8 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
     stride: usize,
     scratch: &mut [[i32; 2]],
 ) -> Result<MeshStats, WarpError> {
-    grid.check()?;
+    // The grid is checked by both paths ([`check_capacity`] in `build`, and
+    // [`build_on_knots`]).
     if warp.camera.has_distortion() {
         let cell = (grid.cell as i32) << PX_FRAC;
         let exact = |half: i32, i0: i32, step: usize| Exact {
