@@ -119,12 +119,13 @@ impl BiasKf {
 
     /// hᵀ b̂ in Q45 for a Q30 row `h`.
     pub fn project(&self, h: [i32; 3]) -> i64 {
-        // |b̂_i| < 2^59 (their bitwise or below that power of two; always, but for a
-        // corrupted state: the clip is 2^40): each term is
-        // below 2^59·2^31/2^30 = 2^60 and their sum below 2^62, so the saturating sum of
-        // the general form is three plain adds — the same value.
-        let [b0, b1, b2] = self.b.map(i64::unsigned_abs);
-        if (b0 | b1 | b2) < 1 << 59 {
+        // −2^59 ≤ b̂_i < 2^59 (always, but for a corrupted state: the clip is below
+        // 2^51): each term is at most 2^59·2^31/2^30 = 2^60 and their sum below 2^62, so
+        // the saturating sum of the general form is three plain adds — the same value.
+        // One range test of all three: b̂_i + 2^59 read unsigned is below 2^60 exactly
+        // inside, so the bitwise or of the three is too.
+        let [b0, b1, b2] = self.b.map(|b| b.wrapping_add(1 << 59) as u64);
+        if (b0 | b1 | b2) < 1 << 60 {
             mul_q30_in_range(self.b[0], h[0])
                 + mul_q30_in_range(self.b[1], h[1])
                 + mul_q30_in_range(self.b[2], h[2])
