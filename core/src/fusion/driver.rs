@@ -27,7 +27,7 @@
 //! 6·10⁻¹⁰ rad from the analytic angle, a test).
 
 use crate::imu::ImuSample;
-use crate::math::q::sat32;
+use crate::math::q::sat32_all;
 use crate::math::wide::mul_i32_u32;
 use crate::math::{Quat, Rate, Vec3};
 use crate::time::{Duration, Instant};
@@ -228,14 +228,17 @@ impl<C: Correction> Fusion<C> {
     /// δ = ((a + b)/2 + c) · dt / 2 with 28 extra fraction bits (Q58), exact: `a` and `b`
     /// are ω_{k−1} − b̂_{k−1} and ω_k − b̂_k, `c` the correction, all in Rate raw units.
     fn half_angle_q58(a: [i32; 3], b: [i32; 3], c: [i64; 3], dt: u32) -> [i64; 3] {
-        core::array::from_fn(|i| {
-            // (a + b)/2 = ⌊(a + b)/2⌋ + odd/2 without overflow: (a & b) + ((a ^ b) >> 1)
-            // is the floor, (a ^ b) & 1 the dropped bit. The midpoint plus the correction,
-            // saturated to i32, is a Rate raw value h; then δ = h·dt/2 + odd·dt/4, that
-            // is h·dt + odd·dt/2 in Q58 (Rate Q25 × Q32 s = Q57 of ω̄·dt, δ's Q58): one
-            // 32 × 32-bit product (|·| < 2^63).
+        // (a + b)/2 = ⌊(a + b)/2⌋ + odd/2 without overflow: (a & b) + ((a ^ b) >> 1)
+        // is the floor, (a ^ b) & 1 the dropped bit. The midpoint plus the correction,
+        // saturated to i32, is a Rate raw value h; then δ = h·dt/2 + odd·dt/4, that
+        // is h·dt + odd·dt/2 in Q58 (Rate Q25 × Q32 s = Q57 of ω̄·dt, δ's Q58): one
+        // 32 × 32-bit product (|·| < 2^63).
+        let h: [i32; 3] = sat32_all(core::array::from_fn(|i| {
             let (x, y) = (a[i], b[i]);
-            let h = sat32(((x & y) + ((x ^ y) >> 1)) as i64 + c[i]);
+            ((x & y) + ((x ^ y) >> 1)) as i64 + c[i]
+        }));
+        core::array::from_fn(|i| {
+            let (x, y, h) = (a[i], b[i], h[i]);
             let odd = if (x ^ y) & 1 != 0 {
                 (dt >> 1) as i64
             } else {

@@ -72,6 +72,22 @@ pub const fn sat32(x: i64) -> i32 {
     }
 }
 
+/// [`sat32`] of every component, with one range test for all of them: x + 2³¹ read
+/// unsigned (wrapping) is below 2³² exactly when −2³¹ ≤ x < 2³¹, so the bitwise or of
+/// those is below 2³² exactly when no component needs the clamp — the usual case, a few
+/// instructions per component instead of two compares and selects. The same values.
+#[inline(always)]
+pub fn sat32_all<const N: usize>(x: [i64; N]) -> [i32; N] {
+    let or = x
+        .iter()
+        .fold(0u64, |a, &v| a | v.wrapping_add(1 << 31) as u64);
+    if or >> 32 == 0 {
+        x.map(|v| v as i32)
+    } else {
+        x.map(sat32)
+    }
+}
+
 /// `a · b` for raw values with `fa` and `fb` fraction bits, returned with `fo` fraction
 /// bits (fa + fb − fo ≥ 1), rounded to nearest. The product of two i32 is at most 2⁶² in
 /// magnitude, so it cannot overflow i64.
@@ -581,6 +597,27 @@ mod tests {
         assert_eq!(inv_sqrt_q60_once(1 << 62), None);
         assert_eq!(inv_sqrt_q60((1 << 58) - 1), None);
         assert_eq!(inv_sqrt_q60(1 << 62), None);
+    }
+
+    #[test]
+    fn sat32_all_is_sat32_of_each() {
+        let v = [
+            i64::MIN,
+            i64::MIN + 1,
+            -(1 << 31) - 1,
+            -(1 << 31),
+            -1,
+            0,
+            (1 << 31) - 1,
+            1 << 31,
+            (1 << 32) - (1 << 31),
+            i64::MAX,
+        ];
+        for &a in &v {
+            for &b in &v {
+                assert_eq!(sat32_all([a, b]), [sat32(a), sat32(b)], "{a} {b}");
+            }
+        }
     }
 
     #[test]

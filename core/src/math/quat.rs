@@ -11,7 +11,7 @@ use fixed::types::extra::LeEqU32;
 use fixed::FixedI32;
 
 use super::mat3::Mat3;
-use super::q::{round_shift, sat32, shr_round, ONE_Q30, Q30};
+use super::q::{round_shift, sat32, sat32_all, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
 use super::wide::{leading_zeros_u64, mul_i32, mul_u32};
@@ -54,6 +54,14 @@ impl Quat {
     pub const IDENTITY: Self = Self {
         w: 1 << 30,
         x: 0,
+        y: 0,
+        z: 0,
+    };
+
+    /// The half turn about x, [0, 1, 0, 0] (what `from_bits([0, 1 << 30, 0, 0])` returns).
+    pub const HALF_TURN_X: Self = Self {
+        w: 0,
+        x: 1 << 30,
         y: 0,
         z: 0,
     };
@@ -180,7 +188,7 @@ impl Quat {
             bb[1] + r30(p(w, t[1]) + p(u[2], t[0]) - p(u[0], t[2])),
             bb[2] + r30(p(w, t[2]) + p(u[0], t[1]) - p(u[1], t[0])),
         ];
-        Vec3::from_bits(r.map(sat32))
+        Vec3::from_bits(sat32_all(r))
     }
 
     /// The rotation matrix R(q) in Q30.
@@ -427,7 +435,7 @@ impl Quat {
                 (theta << 30) / s
             }
         };
-        Vec3::from_bits(v.map(|c| sat32(m(c, ratio))))
+        Vec3::from_bits(sat32_all(v.map(|c| m(c, ratio))))
     }
 
     /// Spherical linear interpolation q0 → q1 by f in [0, 1] (Q30; clamped), along the
@@ -497,6 +505,17 @@ impl Quat {
             }
         }
         Self::normalize_raw(q).unwrap_or(Self::IDENTITY)
+    }
+
+    /// [`Quat::renormalize_raw`] of [w, x, y, 0], known to keep z = 0: the Newton step
+    /// scales 0 to (0·r + 2²⁹) >> 30 = 0, the general path shifts and scales 0 to 0, and
+    /// the identity fallback has z = 0 — so the result is the same, but a caller that
+    /// inlines a product with it sees the zero and drops its four products (the shortest
+    /// arc to vertical is such a rotation, about a horizontal axis).
+    #[inline]
+    pub fn renormalize_raw_horizontal(q: [i64; 3]) -> Self {
+        let r = Self::renormalize_raw([q[0], q[1], q[2], 0]);
+        Self { z: 0, ..r }
     }
 
     /// The one-Newton-step renormalisation of components |c| ≤ 1.25 (Q30), or `None` when

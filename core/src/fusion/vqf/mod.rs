@@ -26,7 +26,7 @@ pub mod heading;
 pub mod rest;
 
 use crate::imu::ImuSample;
-use crate::math::q::{round_shift, sat32, shr_round, ONE_Q30};
+use crate::math::q::{round_shift, sat32, sat32_all, shr_round, ONE_Q30};
 use crate::math::vec3::normalize_raw;
 use crate::math::{Accel, Quat, Rate, Vec3, Q30};
 use crate::time::Duration;
@@ -304,15 +304,16 @@ impl From<VqfParams> for VqfCorrection {
 fn shortest_arc_to_up(n: [i32; 3]) -> Quat {
     let w = ONE_Q30 + n[2] as i64;
     if w < 1074 {
-        return Quat::from_bits([0, 1 << 30, 0, 0]).unwrap_or(Quat::IDENTITY);
+        return Quat::HALF_TURN_X;
     }
     // (2^30 + n_z)/2 etc.: halving a sum of two Q30 values keeps one more bit by doing
     // it in Q31 before the renormalisation's own rounding.
-    Quat::renormalize_raw([
+    // z = 0 (a rotation about a horizontal axis): the two products with it below skip
+    // the four products of z.
+    Quat::renormalize_raw_horizontal([
         round_shift(w, 1),
         round_shift(n[1] as i64, 1),
         round_shift(-(n[0] as i64), 1),
-        0,
     ])
 }
 
@@ -377,7 +378,7 @@ impl VqfState {
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
         // `shr_round` is `round_shift` without the saturating add; the two differ only
         // within 2^19 of i64::MAX, where both saturate to i32::MAX — the same values.
-        let rb = [0, 1].map(|i| sat32(shr_round(self.kf.project(r[i]), GUARD)));
+        let rb = sat32_all([0, 1].map(|i| shr_round(self.kf.project(r[i]), GUARD)));
         let r6 = [r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2]];
         if first {
             self.r_lp = r6.map(Butterworth::steady);
@@ -394,11 +395,8 @@ impl VqfState {
             }
         } else if let (true, Some(wc)) = (flags.motion_bias, corr_rate) {
             for i in 0..2 {
-                let mut h = [0i32; 3];
-                for (j, hj) in h.iter_mut().enumerate() {
-                    // As for rb: the same values as `round_shift`.
-                    *hj = sat32(shr_round(self.r_lp[3 * i + j].output(), GUARD));
-                }
+                // As for rb: the same values as `round_shift`.
+                let h = sat32_all([0, 1, 2].map(|j| shr_round(self.r_lp[3 * i + j].output(), GUARD)));
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
             }
