@@ -283,12 +283,12 @@ impl<C: Correction> OrientationFilter for Fusion<C> {
         let dt_q = (total >> 30).min(u32::MAX as u64);
         self.dt_residual = total - (dt_q << 30);
         let dt_q = dt_q as u32;
-        let bias = match self.rest.as_mut() {
-            Some(r) => r.update(s, dt),
-            None => Vec3::<Rate>::ZERO,
+        // Without the rest bias the rate is the sample's (ω − 0 saturates nowhere).
+        let rate = match self.rest.as_mut() {
+            Some(r) => s.gyro.saturating_sub(r.update(s, dt)),
+            None => s.gyro,
         };
         let c = self.correction.rate_correction(self.q, s, dt_q);
-        let rate = s.gyro.saturating_sub(bias);
         let b = rate.to_bits();
         let a = match self.gyro_sample {
             GyroSample::Instant => self.last_rate.to_bits(),

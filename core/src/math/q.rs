@@ -359,7 +359,31 @@ pub(crate) fn inv_sqrt_sum60(n: i64) -> Option<(i32, u32)> {
     // inv_sqrt's rounded shift (n ≤ 2^62: the rounding add cannot overflow), a value in
     // [2^30, 2^32].
     let y = inv_sqrt_u((n + (1 << (shift - 1))) >> shift);
-    Some((sat32(y), s))
+    // y fits i32 (inv_sqrt's `sat32` is the identity here): a Newton step
+    // y(3 − u y²)/2 is at most 1/√u whatever y (the maximum of y(3 − u y²)/2 over y), and
+    // 1/√u ≤ 1 for u ≥ 1 — so y ≤ 2³⁰ plus the steps' rounding (a few units).
+    Some((y as i32, s))
+}
+
+/// The block-floating-point step of the normalisations: the components `c` scaled by
+/// 2^(29 − msb(m)), m > 0 their largest magnitude, so that it lands in [2²⁹, 2³⁰]; a right
+/// shift rounds to nearest (ties up) as [`round_shift`] does.
+///
+/// Below m = 2⁶² (every input but a corrupted one) the rounding add is plain: |c| ≤ m <
+/// 2⁶² and the bias 2^(s−1) ≤ 2³², so it cannot overflow and equals `round_shift`'s
+/// saturating add — the same values, two instructions a component instead of five.
+#[inline(always)]
+pub(crate) fn block_scale<const N: usize>(c: [i64; N], m: u64) -> [i64; N] {
+    let msb = 63 - leading_zeros_u64(m) as i32;
+    let s = msb - 29; // ≤ 34
+    if s <= 0 {
+        c.map(|c| c << (-s))
+    } else if m < 1 << 62 {
+        let bias = 1i64 << (s - 1);
+        c.map(|c| (c + bias) >> s)
+    } else {
+        c.map(|c| round_shift(c, s as u32))
+    }
 }
 
 /// Normalises raw components `c` (|c| ≤ 2³⁰, at least one of them ≥ 2²⁹ in magnitude)

@@ -14,7 +14,7 @@ use super::mat3::Mat3;
 use super::q::{round_shift, sat32, sat32_all, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
-use super::wide::{leading_zeros_u64, mul_i32, mul_u32};
+use super::wide::{mul_i32, mul_u32};
 
 /// A unit quaternion [w, x, y, z] in Q30.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -472,13 +472,7 @@ impl Quat {
         if m == 0 {
             return None;
         }
-        let msb = 63 - leading_zeros_u64(m) as i32;
-        let s = msb - 29;
-        let b: [i64; 4] = if s > 0 {
-            q.map(|c| round_shift(c, s as u32))
-        } else {
-            q.map(|c| c << (-s))
-        };
+        let b = super::q::block_scale(q, m);
         // |b| ≤ 2^30: Σb² ≤ 2^62, four 32 × 32-bit squares.
         let sq = |c: i64| mul_i32(c as i32, c as i32);
         let n = sq(b[0]) + sq(b[1]) + sq(b[2]) + sq(b[3]);

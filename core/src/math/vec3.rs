@@ -7,10 +7,10 @@
 use fixed::types::extra::LeEqU32;
 use fixed::FixedI32;
 
-use super::q::{round_shift, sat32, Q30};
+use super::q::{sat32, Q30};
 #[allow(unused_imports)] // used by the doc links above
 use super::q::{Accel, Rate};
-use super::wide::{leading_zeros, leading_zeros_u64, mul_i32};
+use super::wide::{leading_zeros, mul_i32};
 
 /// A 3-vector; `T` is its Q format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -203,14 +203,8 @@ pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     if m == 0 {
         return None;
     }
-    // Bring the largest magnitude to [2^29, 2^30): then Σv² is in [2^58, 3·2^60].
-    let msb = 63 - leading_zeros_u64(m) as i32;
-    let s = msb - 29;
-    let b: [i64; 3] = if s > 0 {
-        v.map(|c| round_shift(c, s as u32)) // |·| ≤ 2^30: Σ squares ≤ 3·2^60
-    } else {
-        v.map(|c| c << (-s))
-    };
+    // Bring the largest magnitude to [2^29, 2^30]: then Σv² is in [2^58, 3·2^60].
+    let b = super::q::block_scale(v, m);
     // |b| ≤ 2^30 fits i32: three 32 × 32-bit squares.
     let sq = |c: i64| mul_i32(c as i32, c as i32);
     let n = sq(b[0]) + sq(b[1]) + sq(b[2]);
