@@ -54,8 +54,14 @@ pub fn mul_q30(a: i64, b: i64) -> i64 {
 /// products: a Cortex-M has no 64-bit divide, and the library one costs ~300
 /// instructions.
 pub fn recip_q30(t: u64) -> u64 {
-    let t = t.clamp(1 << 31, (1 << 32) - 1); // τ in Q32
-                                             // x₀ = 2.9142 − 2τ in Q30: 2.9142·2^30 = 3_129_091_719.
+    recip_q30_in_range(t.clamp(1 << 31, (1 << 32) - 1) as u32)
+}
+
+/// [`recip_q30`] for a t already in [2³¹, 2³²) (τ in Q32), without the clamp.
+#[inline(always)]
+fn recip_q30_in_range(t: u32) -> u64 {
+    let t = t as u64;
+    // x₀ = 2.9142 − 2τ in Q30: 2.9142·2^30 = 3_129_091_719.
     let mut x = 3_129_091_719u64 - (t >> 1);
     for _ in 0..3 {
         // τx: Q32 × Q30 = Q62 → Q30 (< 2^31: τx ≈ 1); 2 − τx in Q30. t, x and e are
@@ -180,13 +186,12 @@ impl BiasKf {
         }
         // 1/s to 31 bits: with lz leading zeros, top = s·2^(lz−32) ∈ [2^31, 2^32) and
         // m = 2^62/top = 2^(94−lz)/s ∈ (2^30, 2^31], so g/s in Q30 is g·m / 2^(64−lz).
-        let lz = s.leading_zeros(); // ≥ 1
-        let top = if lz >= 32 {
-            (s as u64) << (lz - 32)
-        } else {
-            (s as u64) >> (32 - lz)
-        };
-        let m = recip_q30(top) as i64; // ≤ 2^31
+        let lz = s.leading_zeros(); // 1 ..= 63
+        // s·2^lz has its leading one at bit 63 (no bit lost), so its high half is
+        // ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one below — and
+        // in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.
+        let top = (((s as u64) << lz) >> 32) as u32;
+        let m = recip_q30_in_range(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
         let mut q = [0i64; 3];
         for (qi, &gi) in q.iter_mut().zip(&g) {
