@@ -245,8 +245,15 @@ impl BiasKf {
         self.p = [[v[0], v[1], v[2]], [v[1], v[3], v[4]], [v[2], v[4], v[5]]];
     }
 
-    /// Clamps each component of b̂ to ±`clip` (Q45).
+    /// Clamps each component of b̂ to ±`clip` (Q45, ≥ 0).
     pub fn clamp(&mut self, clip: i64) {
+        // b + clip read unsigned (wrapping) is at most 2·clip exactly when −clip ≤ b ≤
+        // clip (for 0 ≤ clip < 2^62): one test of the three, the clamps only outside —
+        // the same values as clamping each.
+        let inside = |b: i64| b.wrapping_add(clip) as u64 <= 2 * clip as u64;
+        if (0..1 << 62).contains(&clip) && self.b.iter().all(|&b| inside(b)) {
+            return;
+        }
         for b in &mut self.b {
             *b = (*b).clamp(-clip, clip);
         }

@@ -307,13 +307,14 @@ fn shortest_arc_to_up(n: [i32; 3]) -> Quat {
         return Quat::HALF_TURN_X;
     }
     // (2^30 + n_z)/2 etc.: halving a sum of two Q30 values keeps one more bit by doing
-    // it in Q31 before the renormalisation's own rounding.
+    // it in Q31 before the renormalisation's own rounding. (`shr_round`: the operands are
+    // far below i64::MAX, where it equals `round_shift`.)
     // z = 0 (a rotation about a horizontal axis): the two products with it below skip
     // the four products of z.
     Quat::renormalize_raw_horizontal([
-        round_shift(w, 1),
-        round_shift(n[1] as i64, 1),
-        round_shift(-(n[0] as i64), 1),
+        shr_round(w, 1),
+        shr_round(n[1] as i64, 1),
+        shr_round(-(n[0] as i64), 1),
     ])
 }
 
