@@ -24,7 +24,7 @@
 
 #[cfg(not(target_pointer_width = "64"))]
 use crate::math::wide::mul_i32_u32;
-use crate::math::wide::{mul_i32, mul_u32};
+use crate::math::wide::{leading_zeros_u64, mul_i32, mul_u32};
 
 /// Fraction bits of b̂ (Rate Q25 + 20 guard bits).
 pub const BIAS_FRAC: u32 = 45;
@@ -186,7 +186,9 @@ impl BiasKf {
         }
         // 1/s to 31 bits: with lz leading zeros, top = s·2^(lz−32) ∈ [2^31, 2^32) and
         // m = 2^62/top = 2^(94−lz)/s ∈ (2^30, 2^31], so g/s in Q30 is g·m / 2^(64−lz).
-        let lz = s.leading_zeros(); // 1 ..= 63
+        // (`leading_zeros_u64`: u64::leading_zeros, without the `__clzsi2` calls on
+        // Armv6-M.)
+        let lz = leading_zeros_u64(s as u64); // 1 ..= 63
         // s·2^lz has its leading one at bit 63 (no bit lost), so its high half is
         // ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one below — and
         // in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.

@@ -100,18 +100,30 @@ pub fn step_all<const N: usize>(
     b0: Coef,
     alpha: Coef,
 ) -> [i64; N] {
-    let mut y = [0i64; N];
     #[cfg(target_pointer_width = "64")]
     if let (Some(b), Some(a)) = (b0.wide(), alpha.wide()) {
+        let mut y = [0i64; N];
         for i in 0..N {
             y[i] = f[i].step_by(x[i], |v| b.scale(v), |v| a.scale(v));
         }
         return y;
     }
-    for i in 0..N {
-        y[i] = f[i].step(x[i], b0, alpha);
+    // On a 32-bit Cortex-M3/M4 the outputs by `from_fn`: a zeroed array first is a
+    // `memclr` call there for six channels (measured, `firmware/bench.sh`: 6,394 →
+    // 6,118 instructions per VQF update). Not on Armv6-M, where the `from_fn` closure is
+    // not inlined (18,199 → 18,724), nor on a 64-bit host (+40).
+    #[cfg(all(not(armv6m), not(target_pointer_width = "64")))]
+    {
+        core::array::from_fn(|i| f[i].step(x[i], b0, alpha))
     }
-    y
+    #[cfg(any(armv6m, target_pointer_width = "64"))]
+    {
+        let mut y = [0i64; N];
+        for i in 0..N {
+            y[i] = f[i].step(x[i], b0, alpha);
+        }
+        y
+    }
 }
 
 /// round(x / 2^s) of an i128 to i64, saturating.
