@@ -133,6 +133,22 @@ impl Quat {
         Self::renormalize_raw(self.mul_unnormalized(o))
     }
 
+    /// The Hamilton product self ⊗ o without the renormalisation: for unit factors its
+    /// norm is 1 to the rounding of its four components (||q|² − 1| below a few units of
+    /// 2⁻³⁰, as after a renormalisation), which a caller may take where the result is not
+    /// kept: a rotation by it is off by (|q|² − 1)(R v − v), below 2⁻²⁶|v| — well under
+    /// the Q30 rounding of a rotated unit vector's components, and ~1 unit of a Q23
+    /// specific force — or a state that the next integration step renormalises.
+    ///
+    /// Each component is a sum of four products of components below 1 + 2⁻²⁰, so it is
+    /// below 4.0001 in magnitude before the rounding... and within 1 + 2⁻¹⁹ for unit
+    /// factors (|p ⊗ q| = |p||q|): it fits i32.
+    #[inline]
+    pub fn mul_unrenormalized(self, o: Self) -> Self {
+        let [w, x, y, z] = super::q::sat32_all(self.mul_unnormalized(o));
+        Self { w, x, y, z }
+    }
+
     /// The Hamilton product as raw Q30 components in i64, before renormalisation: each
     /// component is a sum of four Q60 products (< 2⁶² by the unit-norm invariant),
     /// rounded once.

@@ -453,7 +453,10 @@ impl VqfState {
     /// Step 3 (inclination) with an accelerometer reading `a`: the corrected q₆ and the
     /// correction rate ω_c (Q45 rad/s; `None` when the low-passed force is zero).
     fn incline(&mut self, c: &VqfCoeffs, q_pred: Quat, a: Vec3<Accel>) -> (Quat, Option<[i64; 3]>) {
-        let q_g = self.q_a.conj().mul(q_pred);
+        // q_g is only used to rotate a_k, whose low-pass is normalised below: the product
+        // without its renormalisation (a rotation off by below 2⁻²⁶ |a|, about one unit
+        // of Accel).
+        let q_g = self.q_a.conj().mul_unrenormalized(q_pred);
         let a_i = q_g.rotate(a).to_bits();
         let lp = match self.acc_lp.as_mut() {
             Some(f) => step_all(f, a_i, c.acc_b0, c.acc_alpha),
@@ -470,7 +473,13 @@ impl VqfState {
         self.q_a = qc.mul(self.q_a);
         // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
         let th = qc.log().to_bits();
-        (qc.mul(q_pred), Some(th.map(|v| scale_q16(v, c.inv_dt))))
+        // q₆ without the product's renormalisation: its norm is 1 to the product's
+        // rounding, and the next integration step (`Quat::step_q58`) renormalises it (its
+        // Newton term −(|q|² − 1)/2).
+        (
+            qc.mul_unrenormalized(q_pred),
+            Some(th.map(|v| scale_q16(v, c.inv_dt))),
+        )
     }
 }
 
