@@ -436,9 +436,14 @@ impl Quat {
                                 // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
                                 // `shr_round` is `round_shift` without its saturating add.
         let m = |a: i64, b: i64| shr_round(a * b, 30);
+        // The same products where both factors fit i32 (32 × 32 bits: one instruction on a
+        // Cortex-M4, four MULS on the M0 instead of `__aeabi_lmul`).
+        let m32 = |a: i32, b: i32| shr_round(mul_i32(a, b), 30);
         let ratio = if s2 < SMALL_T {
-            // asin(s)/s = 1 + s²/6 + 3 s⁴/40 + …, next term < 2⁻⁴³.
-            ONE_Q30 + m(s2, INV6) + m(m(s2, s2), THREE_40)
+            // asin(s)/s = 1 + s²/6 + 3 s⁴/40 + …, next term < 2⁻⁴³. s² < 2^16 here, INV6
+            // and THREE_40 below 2^28, s⁴ below 2^2 (Q30): every factor fits i32.
+            let t = s2 as i32;
+            ONE_Q30 + m32(t, INV6 as i32) + m32(m32(t, t) as i32, THREE_40 as i32)
         } else {
             // |v| = √(s²) (Q30 from the Q60 sum); θ = atan2(|v|, w); ratio θ/|v|.
             let s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
@@ -451,7 +456,14 @@ impl Quat {
                 (theta << 30) / s
             }
         };
-        Vec3::from_bits(sat32_all(v.map(|c| m(c, ratio))))
+        // ratio ≤ π/2 in Q30 for a unit quaternion (θ/sin θ on [0, π/2]): the i32 product;
+        // the i64 one only for a ratio beyond i32 (the same values either way).
+        let r = if ratio == ratio as i32 as i64 {
+            v.map(|c| m32(c as i32, ratio as i32))
+        } else {
+            v.map(|c| m(c, ratio))
+        };
+        Vec3::from_bits(sat32_all(r))
     }
 
     /// Spherical linear interpolation q0 → q1 by f in [0, 1] (Q30; clamped), along the
