@@ -181,6 +181,17 @@ pub const fn mul_i32_i33(a: i32, b: i64) -> i64 {
     }
 }
 
+/// x >> s (arithmetic) for 1 ≤ s ≤ 31 from x's 32-bit halves: the low half takes the
+/// high half's bottom s bits, the high half shifts on its own — the same value as the
+/// 64-bit shift, without the `__aeabi_lasr` call that a variable 64-bit shift is on
+/// Armv6-M.
+#[inline(always)]
+pub const fn asr_lt32(x: i64, s: u32) -> i64 {
+    let hi = (x >> 32) as i32;
+    let lo = ((x as u32) >> s) | ((hi as u32) << (32 - s));
+    (((hi >> s) as i64) << 32) | lo as i64
+}
+
 /// [`leading_zeros`] by halving (the Armv6-M form; compiled everywhere so that the host
 /// tests check it): each test shifts the leading one up by 16, 8, 4, 2, 1 if it lies
 /// below that many bits from the top.
@@ -241,6 +252,15 @@ mod tests {
         assert_eq!(leading_zeros(12_345), 12_345u32.leading_zeros());
         for x in [0u64, 1, 1 << 31, 1 << 32, (1 << 32) + 7, 1 << 62, u64::MAX] {
             assert_eq!(leading_zeros_u64(x), x.leading_zeros(), "{x:#x}");
+        }
+    }
+
+    #[test]
+    fn the_split_shift_is_the_64_bit_one() {
+        for x in [i64::MIN, -(1 << 40) - 3, -7, -1, 0, 1, 12_345, (1 << 50) + 99, i64::MAX] {
+            for s in 1..32 {
+                assert_eq!(asr_lt32(x, s), x >> s, "{x} >> {s}");
+            }
         }
     }
 

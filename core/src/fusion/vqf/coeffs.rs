@@ -241,6 +241,13 @@ impl Coef {
             let s = self.e - 32;
             if s == 0 {
                 x
+            } else if s < 32 {
+                // 33 ≤ e ≤ 63, coefficients in [2⁻³³, 1/4) (b₀ and α of every low-pass
+                // the defaults use): the bias and the shift on 32-bit halves — the
+                // same values, where a variable 64-bit shift is a call of `__aeabi_llsl` /
+                // `__aeabi_lasr` on Armv6-M and a conditional sequence on the M4
+                // (measured, VQF per update: M4F 5,918 → 5,510, M0 17,381 → 16,851).
+                crate::math::wide::asr_lt32(x + ((1u32 << (s - 1)) as i64), s)
             } else if s < 63 {
                 (x + (1 << (s - 1))) >> s
             } else {
