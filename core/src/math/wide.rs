@@ -192,6 +192,25 @@ pub const fn asr_lt32(x: i64, s: u32) -> i64 {
     (((hi >> s) as i64) << 32) | lo as i64
 }
 
+/// ⌊(p + 2^(s−1)) / 2^s⌋ (a right shift rounding to nearest, ties up) for |p| < 2⁶² and
+/// 1 ≤ s ≤ 63, on 32-bit halves: for s ≥ 33 the bias only reaches the high half, and the
+/// low half's bits below it cannot carry into the quotient (⌊(A + f)/2^j⌋ = ⌊A/2^j⌋
+/// for a whole A and 0 ≤ f < 1), so it is the high half plus 2^(s−33) (below 2³¹: no
+/// overflow) shifted by s − 32; s = 32 takes the high half of p + 2³¹; below, the bias
+/// and [`asr_lt32`]. The same values as the 64-bit form, without its variable 64-bit
+/// shifts (calls on Armv6-M, conditional sequences on the M4).
+#[inline(always)]
+pub const fn round_shr_halves(p: i64, s: u32) -> i64 {
+    if s >= 33 {
+        let hi = (p >> 32) as i32;
+        ((hi + (1 << (s - 33))) >> (s - 32)) as i64
+    } else if s == 32 {
+        (p + (1 << 31)) >> 32
+    } else {
+        asr_lt32(p + ((1u32 << (s - 1)) as i64), s)
+    }
+}
+
 /// [`leading_zeros`] by halving (the Armv6-M form; compiled everywhere so that the host
 /// tests check it): each test shifts the leading one up by 16, 8, 4, 2, 1 if it lies
 /// below that many bits from the top.
@@ -257,9 +276,43 @@ mod tests {
 
     #[test]
     fn the_split_shift_is_the_64_bit_one() {
-        for x in [i64::MIN, -(1 << 40) - 3, -7, -1, 0, 1, 12_345, (1 << 50) + 99, i64::MAX] {
+        for x in [
+            i64::MIN,
+            -(1 << 40) - 3,
+            -7,
+            -1,
+            0,
+            1,
+            12_345,
+            (1 << 50) + 99,
+            i64::MAX,
+        ] {
             for s in 1..32 {
                 assert_eq!(asr_lt32(x, s), x >> s, "{x} >> {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_split_rounding_shift_is_the_64_bit_one() {
+        for p in [
+            -(1i64 << 62) + 1,
+            -(1 << 40) - 3,
+            -7,
+            -1,
+            0,
+            1,
+            12_345,
+            (1 << 50) + 99,
+            (1 << 62) - 1,
+        ] {
+            for s in 1..64 {
+                let want = if s == 63 {
+                    (p + (1 << 62)) >> 63
+                } else {
+                    (p + (1 << (s - 1))) >> s
+                };
+                assert_eq!(round_shr_halves(p, s), want, "{p} >> {s}");
             }
         }
     }

@@ -189,9 +189,9 @@ impl BiasKf {
         // (`leading_zeros_u64`: u64::leading_zeros, without the `__clzsi2` calls on
         // Armv6-M.)
         let lz = leading_zeros_u64(s as u64); // 1 ..= 63
-        // s·2^lz has its leading one at bit 63 (no bit lost), so its high half is
-        // ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one below — and
-        // in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.
+                                              // s·2^lz has its leading one at bit 63 (no bit lost), so its high half is
+                                              // ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one below — and
+                                              // in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.
         let top = (((s as u64) << lz) >> 32) as u32;
         let m = recip_q30_in_range(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63
@@ -203,11 +203,17 @@ impl BiasKf {
             let p = gi as i64 * m;
             #[cfg(not(target_pointer_width = "64"))]
             let p = mul_i32_u32(gi, m as u32);
-            *qi = if shift >= 63 {
+            // (For shift = 63 the rounded quotient of |p| < 2^62 is 0 as well.)
+            #[cfg(target_pointer_width = "64")]
+            let v = if shift >= 63 {
                 0
             } else {
                 (p + (1 << (shift - 1))) >> shift
             };
+            // On 32-bit targets the same value on 32-bit halves (no variable 64-bit shift).
+            #[cfg(not(target_pointer_width = "64"))]
+            let v = crate::math::wide::round_shr_halves(p, shift);
+            *qi = v;
         }
         // Gains of unit rows are below 1; ±2 bounds any state: k = clamp(q, −2^31,
         // 2^31 − 1). Each q + 2^31 read unsigned is below 2^32 exactly when q is within

@@ -397,7 +397,8 @@ impl VqfState {
         } else if let (true, Some(wc)) = (flags.motion_bias, corr_rate) {
             for i in 0..2 {
                 // As for rb: the same values as `round_shift`.
-                let h = sat32_all([0, 1, 2].map(|j| shr_round(self.r_lp[3 * i + j].output(), GUARD)));
+                let h =
+                    sat32_all([0, 1, 2].map(|j| shr_round(self.r_lp[3 * i + j].output(), GUARD)));
                 let z = self.rb_lp[i].output().saturating_sub(wc[i]);
                 self.kf.update(h, z, c.w_motion);
             }
@@ -503,10 +504,10 @@ fn scale_q16(v: i32, x: i64) -> i64 {
 fn scale_q16_split(v: i32, x: i64) -> i64 {
     let (x1, x0) = ((x >> 32) as u32, x as u32);
     let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16; // |v·x₀| < 2^63
-    // v·x₁·2^16 saturating. On Armv6-M a shift where it fits (|v·x₁| < 2^47, every
-    // period above 2^-15 s), the same value as `saturating_mul(1 << 16)`, which there is
-    // a call of `__aeabi_lmul` and an overflow test (measured: −128 instructions per VQF
-    // update; on the Cortex-M4 the multiply form is the shorter, +12 with the shift).
+                                                      // v·x₁·2^16 saturating. On Armv6-M a shift where it fits (|v·x₁| < 2^47, every
+                                                      // period above 2^-15 s), the same value as `saturating_mul(1 << 16)`, which there is
+                                                      // a call of `__aeabi_lmul` and an overflow test (measured: −128 instructions per VQF
+                                                      // update; on the Cortex-M4 the multiply form is the shorter, +12 with the shift).
     let high = mul_i32_u32(v, x1);
     #[cfg(armv6m)]
     let high = if high.unsigned_abs() < 1 << 47 {
