@@ -140,9 +140,8 @@ impl Quat {
     /// the Q30 rounding of a rotated unit vector's components, and ~1 unit of a Q23
     /// specific force — or a state that the next integration step renormalises.
     ///
-    /// Each component is a sum of four products of components below 1 + 2⁻²⁰, so it is
-    /// below 4.0001 in magnitude before the rounding... and within 1 + 2⁻¹⁹ for unit
-    /// factors (|p ⊗ q| = |p||q|): it fits i32.
+    /// For unit factors each component is within 1 + 2⁻¹⁹ (|p ⊗ q| = |p||q|) and fits
+    /// i32; `sat32_all` keeps the conversion total for any operands.
     #[inline]
     pub fn mul_unrenormalized(self, o: Self) -> Self {
         let [w, x, y, z] = super::q::sat32_all(self.mul_unnormalized(o));
@@ -691,6 +690,28 @@ mod tests {
         let q = Quat::from_f64([h, 0.0, h, 0.0]).unwrap();
         let u = q.up_in_body().to_f64();
         assert!((u[0] + 1.0).abs() < 4e-9 && u[2].abs() < 4e-9, "{u:?}");
+    }
+
+    #[test]
+    fn the_unrenormalised_product_is_near_unit_and_the_horizontal_forms_agree() {
+        let p = Quat::from_f64([0.9, 0.1, -0.3, 0.2]).unwrap();
+        let q = Quat::from_f64([0.2, -0.7, 0.4, 0.5]).unwrap();
+        let u = p.mul_unrenormalized(q);
+        assert_eq!(u.to_bits().map(i64::from), p.mul_unnormalized(q));
+        let n: i128 = u.to_bits().iter().map(|&c| c as i128 * c as i128).sum();
+        assert!(
+            (n - (1i128 << 60)).abs() < 8i128 << 30,
+            "|q|² − 1 = {}",
+            n - (1 << 60)
+        );
+        assert_eq!(Quat::renormalize_raw(p.mul_unnormalized(q)), p.mul(q));
+        for h in [[1 << 29, 12_345, -987_654], [3, 0, -4], [0, 0, 0]] {
+            assert_eq!(
+                Quat::renormalize_raw_horizontal(h),
+                Quat::renormalize_raw([h[0], h[1], h[2], 0])
+            );
+        }
+        assert_eq!(Quat::from_bits([0, 1 << 30, 0, 0]), Some(Quat::HALF_TURN_X));
     }
 
     #[test]

@@ -186,12 +186,11 @@ impl BiasKf {
         }
         // 1/s to 31 bits: with lz leading zeros, top = s·2^(lz−32) ∈ [2^31, 2^32) and
         // m = 2^62/top = 2^(94−lz)/s ∈ (2^30, 2^31], so g/s in Q30 is g·m / 2^(64−lz).
-        // (`leading_zeros_u64`: u64::leading_zeros, without the `__clzsi2` calls on
-        // Armv6-M.)
-        let lz = leading_zeros_u64(s as u64); // 1 ..= 63
-                                              // s·2^lz has its leading one at bit 63 (no bit lost), so its high half is
-                                              // ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one below — and
-                                              // in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.
+        // lz in 1 ..= 63 (`leading_zeros_u64`: u64::leading_zeros, without the `__clzsi2`
+        // calls on Armv6-M). s·2^lz has its leading one at bit 63 (no bit lost), so its
+        // high half is ⌊s·2^(lz−32)⌋ — the left shift for lz ≥ 32, the floored right one
+        // below — and in [2^31, 2^32), where `recip_q30`'s clamp leaves it unchanged.
+        let lz = leading_zeros_u64(s as u64);
         let top = (((s as u64) << lz) >> 32) as u32;
         let m = recip_q30_in_range(top) as i64; // ≤ 2^31
         let shift = 64 - lz; // 1 ..= 63

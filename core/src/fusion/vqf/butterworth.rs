@@ -109,9 +109,9 @@ pub fn step_all<const N: usize>(
         return y;
     }
     // On a 32-bit Cortex-M3/M4 the outputs by `from_fn`: a zeroed array first is a
-    // `memclr` call there for six channels (measured, `firmware/bench.sh`: 6,394 →
-    // 6,118 instructions per VQF update). Not on Armv6-M, where the `from_fn` closure is
-    // not inlined (18,199 → 18,724), nor on a 64-bit host (+40).
+    // `memclr` call there for six channels (measured, `firmware/bench.sh`: 6,393 →
+    // 6,117 instructions per VQF update). Not on Armv6-M, where the `from_fn` closure is
+    // not inlined (18,199 → 18,723), nor on a 64-bit host (+40).
     #[cfg(all(not(armv6m), not(target_pointer_width = "64")))]
     {
         core::array::from_fn(|i| f[i].step(x[i], b0, alpha))

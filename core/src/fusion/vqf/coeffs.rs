@@ -246,7 +246,7 @@ impl Coef {
                 // the defaults use): the bias and the shift on 32-bit halves — the
                 // same values, where a variable 64-bit shift is a call of `__aeabi_llsl` /
                 // `__aeabi_lasr` on Armv6-M and a conditional sequence on the M4
-                // (measured, VQF per update: M4F 5,918 → 5,510, M0 17,381 → 16,851).
+                // (measured, VQF per update: M4F 5,917 → 5,509, M0 17,380 → 16,850).
                 crate::math::wide::asr_lt32(x + ((1u32 << (s - 1)) as i64), s)
             } else if s < 63 {
                 (x + (1 << (s - 1))) >> s

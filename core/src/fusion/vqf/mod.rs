@@ -503,11 +503,13 @@ fn scale_q16(v: i32, x: i64) -> i64 {
 #[cfg_attr(target_pointer_width = "64", inline(never))]
 fn scale_q16_split(v: i32, x: i64) -> i64 {
     let (x1, x0) = ((x >> 32) as u32, x as u32);
-    let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16; // |v·x₀| < 2^63
-                                                      // v·x₁·2^16 saturating. On Armv6-M a shift where it fits (|v·x₁| < 2^47, every
-                                                      // period above 2^-15 s), the same value as `saturating_mul(1 << 16)`, which there is
-                                                      // a call of `__aeabi_lmul` and an overflow test (measured: −128 instructions per VQF
-                                                      // update; on the Cortex-M4 the multiply form is the shorter, +12 with the shift).
+    // |v·x₀| < 2^63: the rounding add cannot overflow.
+    let low = (mul_i32_u32(v, x0) + (1 << 15)) >> 16;
+    // v·x₁·2^16 saturating. On Armv6-M a shift where it fits (|v·x₁| < 2^47, every
+    // period above 2^-15 s), the same value as `saturating_mul(1 << 16)`, which there is
+    // a call of `__aeabi_lmul` and an overflow test (measured with the leading-zeros
+    // change of `bias`: −127 instructions per VQF update); on the Cortex-M4 the multiply
+    // form is the shorter (+12 with the shift).
     let high = mul_i32_u32(v, x1);
     #[cfg(armv6m)]
     let high = if high.unsigned_abs() < 1 << 47 {

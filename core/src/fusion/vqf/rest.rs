@@ -74,9 +74,9 @@ impl RestDetector {
     pub fn update(&mut self, gyro: Vec3<Rate>, accel: Option<Vec3<Accel>>, c: &RestCoeffs) -> bool {
         let g = gyro.to_bits();
         let started = self.gyro_started;
-        // (|ω − ω_lp|², |a − a_lp|²): a sample with both
-        // readings and both groups running steps the six channels together (the same
-        // values as group by group; one pass over the shared coefficients).
+        // (|ω − ω_lp|², |a − a_lp|²): a sample with both readings and both groups
+        // running steps the six channels together (the same values as group by group;
+        // one pass over the shared coefficients).
         let (dg, da) = match accel.map(|a| a.to_bits()) {
             Some(a) if started && self.accel_started => {
                 let x = [g[0], g[1], g[2], a[0], a[1], a[2]];
