@@ -145,6 +145,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_fallback_above_nyquist_is_the_three_tap_average() {
+        // ω₀ dt/2 ≥ 1.5 (τ far below the period): b₀ = 1/4, α = 2, y = (x + 2x₁ + x₂)/4.
+        let (b0, alpha) = butterworth(1e-6, 0.01);
+        let mut f = Butterworth::steady(0);
+        let xs = [1000, -3000, 7, 123_456, -99, 0, 42, 42, 42];
+        let (mut x1, mut x2) = (0i64, 0i64);
+        for &x in &xs {
+            let y = f.step(x, b0, alpha);
+            let want = ((x as i64 + 2 * x1 + x2) << GUARD) / 4;
+            assert_eq!(y, want, "x = {x}");
+            (x2, x1) = (x1, x as i64);
+        }
+    }
+
+    #[test]
     fn matches_the_direct_form_in_f64_and_has_unit_dc_gain() {
         let dt = 0.0035;
         let (b0q, aq) = butterworth(3.0, dt);
