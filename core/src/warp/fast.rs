@@ -37,8 +37,10 @@ pub(crate) struct RowWalker<'k, 'a, const K: usize> {
     step: i32,
     /// The band where the previous row started.
     row_band: usize,
-    /// The current band, row (n_y, Q28), next point index and forms.
+    /// The current band, row (y Px raw, n_y Q28; y only for [`Self::point_near`]), next
+    /// point index and forms.
     band: usize,
+    y: i32,
     ny: i32,
     next: u16,
     forms: Forms,
@@ -92,6 +94,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             step: (step << 2) as i32,
             row_band: band,
             band,
+            y: i32::MIN,
             ny: 0,
             next: u16::MAX,
             forms: Forms::default(),
@@ -114,6 +117,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     pub(crate) fn point(&mut self, i: u16, y: i32) -> (KnotPoint, u32) {
         if i == 0 || i != self.next {
             if i == 0 {
+                self.y = y;
                 self.ny = sat32(self.camera.ray(0, y)[1]);
                 self.band = self.row_band;
             }
@@ -126,6 +130,22 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             self.row_band = self.band;
         }
         found
+    }
+
+    /// Point i of row y (Px raw), advancing the forms by one add when the previous call
+    /// was point i − 1 of the same row, else starting them afresh with the band search
+    /// at the band of source row `hint` (Px raw): a walk that visits only some of a
+    /// row's points (the sparse mesh's refinement nodes).
+    pub(crate) fn point_near(&mut self, i: u16, y: i32, hint: i32) -> (KnotPoint, u32) {
+        if i == self.next && y == self.y {
+            self.forms.advance();
+        } else {
+            self.y = y;
+            self.ny = sat32(self.camera.ray(0, y)[1]);
+            self.band = self.knots.band_of_row(hint);
+            self.forms_at(self.band, i);
+        }
+        self.search(i)
     }
 
     /// Point i of row y (Px raw) on its own, its band search starting at `band`: fresh

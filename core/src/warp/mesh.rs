@@ -190,9 +190,10 @@ pub enum MeshFit {
     /// builds [`Self::Balanced`]); its error against the exact mapping is in
     /// docs/warp-accuracy.md.
     Fast,
-    /// The sparse path ([`super::sparse`]): every 4th vertex of each grid row solved as
-    /// [`Self::Fast`] solves it, the three between them interpolated by cubics where the
-    /// nodes' fourth difference says the cubic is within 2⁻¹² px (else solved too), then
+    /// The sparse path ([`super::sparse`]): every 16th vertex of each grid row solved as
+    /// [`Self::Fast`] solves it, refined to every 8th and 4th (then every vertex) only
+    /// where the nodes' fourth difference says the cubic between them is not within
+    /// 2⁻¹⁰ px, the others interpolated by the cubics (forward differences), then
     /// balanced as [`Self::Balanced`] with the centre errors solved at every 8th centre
     /// and linear between (checked the same way). With a lens the nodes are solved by the
     /// exact iteration. Its error against the exact mapping is in docs/warp-accuracy.md.

@@ -1,31 +1,51 @@
-//! The sparse mesh ([`MeshFit::Sparse`](super::MeshFit::Sparse)): every 4th point of a
-//! grid row solved, the three between them interpolated by cubics, then balanced.
+//! The sparse mesh ([`MeshFit::Sparse`](super::MeshFit::Sparse)): nodes of each grid row
+//! solved every 16th point first and refined to every 8th and 4th only where a run-time
+//! check says the cubic between them is not good enough; the points between accepted
+//! nodes are cubics, then the mesh is balanced.
 //!
 //! Along a grid row the mapping is smooth: the rows of the grid are where the rolling
 //! shutter's kinks are dense (a timeline entry every 27 source rows at 1080 rows and
 //! 2 kHz, each a change of rate: the piecewise slerp bends there), while along a row
 //! the source row, and with it the instant, changes only by the row's tilt. So each row
-//! is solved at the nodes i₀ + 4c (on the knots, [`super::knots`], or by the exact
-//! iteration with a lens) and the points between two nodes come from the cubic through
-//! four neighbouring nodes (Lagrange, uniform nodes; t = m/4 of a segment):
+//! is solved (on the knots, [`super::knots`], or by the exact iteration with a lens) at
+//! the nodes of a lattice i₀ + 4c, c = 0 … n_c, coarse to fine:
+//!
+//! 1. the level-2 nodes (every 4th lattice node: every 16th point) are solved;
+//! 2. at level L = 2, 1, 0 every segment between two level-L nodes (N = 4·2^L points)
+//!    that no coarser segment has accepted is checked ([`TOLERANCE`]): if it passes, its
+//!    N − 1 points (finer nodes included) are the cubic through four neighbouring
+//!    level-L nodes; if it fails, its middle (a level-(L − 1) node) is solved, or at
+//!    L = 0 its three points are.
+//!
+//! After level L every level-(L − 1) node is known (solved, or on an accepted cubic), so
+//! the finer checks always have their five nodes. A row too short for five level-2 nodes
+//! starts at level 1 or 0 ([`lattice`]).
+//!
+//! The cubic through uniform nodes u_a (interior segment [0, 1]: u = −1, 0, 1, 2; the
+//! row's first segment 0 … 3; its last −2 … 1) at t = m/N is Σ_a ℓ_a(t) v_a, and
+//! 2N³ ℓ_a(m/N) = 2 Π_{b≠a} (m − N u_b) / Π_{b≠a} (u_a − u_b) is an integer for every
+//! integer m (the end nodes' denominator 6 divides a product of three consecutive
+//! residues mod 3, N being a power of two). So Q(m) = 2N³ · cubic(m/N) is an integer
+//! cubic in m, filled by forward differences — three adds per coordinate per point,
+//! exact — from its differences at m = 0 ([`FD`]):
 //!
 //! ```text
-//! v(c + m/4) = Σ_a w_a(m) v(c − 1 + a) / 128        interior segment, a = 0 … 3
-//! w(1/4) = (−7, 105, 35, −5), w(1/2) = (−8, 72, 72, −8), w(3/4) = (−5, 35, 105, −7)
+//! Q(m+1) = Q(m) + Δ¹(m),   Δ¹(m+1) = Δ¹(m) + Δ²(m),   Δ²(m+1) = Δ²(m) + Δ³
+//! v(m) = ⌊(Q(m) + N³) / 2N³⌋        (the shift 3·log₂N + 1, rounded to nearest)
 //! ```
 //!
-//! and one-sided stencils at the row's ends ([`W_FIRST`], [`W_LAST`]). Every weight is
-//! an integer over 128, so a point is four multiply-adds per coordinate.
+//! At N = 4 this is the former 4-tap weights' (−7, 105, 35, −5)/128 … value, bit for bit.
 //!
-//! Error and fall-back: a cubic through uniform nodes h apart errs by
+//! Error and the check: a cubic through uniform nodes h apart errs by
 //! f⁽⁴⁾(ξ)/24 · Π(t − t_a) h⁴, at most (9/16)/24 ≈ 0.023 (interior) and 1/24 ≈ 0.042
-//! (end segment) times h⁴ f⁽⁴⁾ ≈ Δ⁴, the fourth difference of five nodes. So each
-//! segment's error is estimated as 3/64 · |Δ⁴| (≥ both factors) of the five nodes around
-//! it, and a segment whose estimate exceeds [`TOLERANCE`] (2⁻¹² px), or whose stencil
-//! holds a node that is not usable (behind the camera, out of the lens range, not
-//! converged), has its three points solved like the nodes: the run-time check, never a
-//! silently wrong point. The table records the solves as `MeshStats::iterations` (band
-//! evaluations or lookups; an interpolated point counts none).
+//! (end segment) times h⁴ f⁽⁴⁾ ≈ Δ⁴, the fourth difference of five nodes h apart —
+//! whatever h, so the same estimate 3/64 · |Δ⁴| (≥ both factors) of the five level-L
+//! nodes around a segment holds at every level. A segment whose estimate exceeds
+//! [`TOLERANCE`], or whose five nodes hold one that is not usable (behind the camera,
+//! out of the lens range, not converged) or far from the others, is refined: the
+//! run-time check, never a silently wrong point. The table records the solves as
+//! `MeshStats::iterations` (band evaluations or lookups; an interpolated point counts
+//! none).
 //!
 //! The balancing is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s: half the mean
 //! bilinear error at the centres of a vertex's cells. The centre *error* (exact − the
@@ -36,18 +56,21 @@
 //! then the segment's centres are solved.
 //!
 //! Measured against the exact mapping in docs/warp-accuracy.md (within 1/16 px on every
-//! case, the lens included). Cells above 512 px are solved point by point, and a node
-//! pitch (four cells) of 2 f_x or more gets the fast mesh: grids of a few vertices.
+//! case, the lens included). Cells above 512 px are solved point by point (above 128 px
+//! the rows start at level 1 or 0), and a level-0 node pitch (four cells) of 2 f_x or
+//! more gets the fast mesh: grids of a few vertices.
 //!
 //! | quantity | format | range | resolution |
 //! |---|---|---|---|
 //! | node and point coordinates | [`Px`](crate::camera::Px) raw (I16F16) in i32 | ±32768 px | 2⁻¹⁶ px |
-//! | weighted sums Σ w d | i32, ×128 | \|·\| < 194 · 2²³ < 2³¹ | — |
-//! | fourth differences Δ⁴ | i32, Px raw | \|·\| < 16 · 2²³ | 2⁻¹⁶ px |
+//! | node differences d (x less the output step) | i32, Px raw | \|·\| < 2²⁵ (else refined) | 2⁻¹⁶ px |
+//! | fourth differences Δ⁴ | i32, Px raw | \|·\| < 16 · 2²⁵ | 2⁻¹⁶ px |
+//! | forward-difference weights ([`FD`]) | i32, ×2N³ | \|·\| < 2²¹ | — |
+//! | Q(m) and its differences | i64, Px raw × 2N³ (N ≤ 16: 2¹³) | \|·\| < 2⁴⁸ | 2⁻¹⁶/2N³ px |
 //! | centre errors | Px raw in i32, clamped to ±2²⁸ (±4096 px); linear only within ±2²⁴ | | 2⁻¹⁶ px |
-//! | cubic differences d (x less the output step) | i32 | \|·\| < 2²³ (else solved) | 2⁻¹⁶ px |
 
 use crate::camera::{Camera, PX_FRAC};
+use crate::math::wide::mul_i32;
 
 use super::fast::RowWalker;
 use super::knots::{KnotPoint, Knots};
@@ -57,20 +80,79 @@ use super::mesh::{
 };
 use super::{FrameWarp, OrientationSource, WarpError};
 
-/// Points per segment: nodes every 4th point of a row.
+/// Points per lattice step: level-0 nodes every 4th point of a row.
 pub const STEP: usize = 4;
 
-/// The largest estimated interpolation error of a segment that is kept (2⁻¹² px, Px raw);
-/// beyond it the segment's points are solved.
-pub const TOLERANCE: i32 = 1 << (PX_FRAC - 12);
+/// Refinement levels: a level-L segment spans 2^L lattice steps (4, 8, 16 points).
+pub const LEVELS: usize = 3;
 
-/// Cubic weights ×128 at m/4 (m = 1, 2, 3) of an interior segment [c, c + 1], nodes
-/// c − 1 … c + 2: Lagrange on (−1, 0, 1, 2) at t = m/4.
-pub const W_MID: [[i32; 4]; 3] = [[-7, 105, 35, -5], [-8, 72, 72, -8], [-5, 35, 105, -7]];
-/// The first segment [0, 1] of a row, nodes 0 … 3 (Lagrange on (0, 1, 2, 3) at t = m/4).
-pub const W_FIRST: [[i32; 4]; 3] = [[77, 77, -33, 7], [40, 120, -40, 8], [15, 135, -27, 5]];
-/// The last segment [n − 1, n], nodes n − 3 … n (W_FIRST mirrored).
-pub const W_LAST: [[i32; 4]; 3] = [[5, -27, 135, 15], [8, -40, 120, 40], [7, -33, 77, 77]];
+/// Lattice steps a row may have for the coarse levels (one bit each records the steps
+/// that a coarser segment accepted): rows up to 1025 points. Longer rows are solved at
+/// level 0 only.
+const MASK_BITS: usize = 256;
+
+/// The largest estimated interpolation error of a segment that is kept (2⁻¹⁰ px, Px raw);
+/// beyond it the segment is refined. Chosen from measurements (docs/warp-accuracy.md):
+/// on the 10 rad/s bench frame the segments it accepts err by at most 0.002 px, and the
+/// 1/16-px cases keep their worst case (0.06227 px, as at 2⁻¹² px), while 2⁻⁸ px lets
+/// through a segment whose Δ⁴ underestimates a kink (0.18 px of error).
+pub const TOLERANCE: i32 = 1 << (PX_FRAC - 10);
+
+/// Which nodes a segment's cubic goes through, relative to the segment [0, 1] (in node
+/// steps): the row's first segment, an interior one, the row's last.
+const STENCILS: [[i64; 4]; 3] = [[0, 1, 2, 3], [-1, 0, 1, 2], [-2, -1, 0, 1]];
+const FIRST: usize = 0;
+const MID: usize = 1;
+const LAST: usize = 2;
+
+/// The forward differences at m = 0 of 2N³ ℓ_a(m/N), N = `n` points per segment, for the
+/// nodes `u`: `[Δ⁰, Δ¹, Δ², Δ³][a]`. Evaluated at compile time; the divisions are exact
+/// (module docs), which the assertion checks while compiling.
+const fn forward_differences(n: i64, u: [i64; 4]) -> [[i32; 4]; 4] {
+    let mut w = [[0i64; 4]; 4];
+    let mut m = 0;
+    while m < 4 {
+        let mut a = 0;
+        while a < 4 {
+            let (mut num, mut den) = (2i64, 1i64);
+            let mut b = 0;
+            while b < 4 {
+                if b != a {
+                    num *= m as i64 - n * u[b];
+                    den *= u[a] - u[b];
+                }
+                b += 1;
+            }
+            assert!(num % den == 0);
+            w[m][a] = num / den;
+            a += 1;
+        }
+        m += 1;
+    }
+    let mut fd = [[0i32; 4]; 4];
+    let mut a = 0;
+    while a < 4 {
+        fd[0][a] = w[0][a] as i32;
+        fd[1][a] = (w[1][a] - w[0][a]) as i32;
+        fd[2][a] = (w[2][a] - 2 * w[1][a] + w[0][a]) as i32;
+        fd[3][a] = (w[3][a] - 3 * w[2][a] + 3 * w[1][a] - w[0][a]) as i32;
+        a += 1;
+    }
+    fd
+}
+
+const fn level_fd(level: usize) -> [[[i32; 4]; 4]; 3] {
+    let n = (STEP << level) as i64;
+    [
+        forward_differences(n, STENCILS[FIRST]),
+        forward_differences(n, STENCILS[MID]),
+        forward_differences(n, STENCILS[LAST]),
+    ]
+}
+
+/// The cubics' forward-difference weights ×2N³ per level and stencil ([`FIRST`],
+/// [`MID`], [`LAST`]): `FD[L][s][k][a]` multiplies node a's difference d_a in Δᵏ.
+pub const FD: [[[[i32; 4]; 4]; 3]; LEVELS] = [level_fd(0), level_fd(1), level_fd(2)];
 
 /// One solved point: its source and whether it may serve as a node of a cubic, with its
 /// solve's effort (band evaluations or lookups).
@@ -88,10 +170,18 @@ impl Solved {
     }
 }
 
-/// Solves the points of rows: the nodes (node c of a row, consecutive c on one walk)
-/// and single points (point i of a row, near source row `hint`, Px raw).
+/// Where walk w of a row puts its node k: point `first + k·pitch` (points of the row).
+#[derive(Debug, Clone, Copy, Default)]
+struct Walk {
+    first: i32,
+    pitch: i32,
+}
+
+/// Solves the points of rows: the nodes (node k of walk w of a row, consecutive k on
+/// one walk cheapest, [`Walk`]) and single points (point i of a row), each near source
+/// row `hint` (Px raw).
 trait RowSolver {
-    fn node(&mut self, c: u16, y: i32) -> Solved;
+    fn node(&mut self, walk: usize, k: u16, y: i32, hint: i32) -> Solved;
     fn point(&mut self, i: u16, y: i32, hint: i32) -> Solved;
 }
 
@@ -116,25 +206,6 @@ impl VertexRow<'_> {
         }
     }
 
-    /// Stores point i as interpolated from usable nodes.
-    fn interpolated(&mut self, i: usize, src: [i32; 2]) {
-        // Between usable nodes: converged and in range; only the frame is looked at.
-        let status = if self.camera.contains(src) {
-            self.stats.valid += 1;
-            VertexStatus::Valid
-        } else {
-            self.stats.invalid += 1;
-            VertexStatus::OutsideFrame
-        };
-        if let Some(v) = self.row.get_mut(i) {
-            *v = Vertex {
-                x: src[0],
-                y: src[1],
-                status,
-            };
-        }
-    }
-
     /// Point i's source.
     fn src(&self, i: usize) -> [i32; 2] {
         self.row.get(i).map_or([0; 2], |v| [v.x, v.y])
@@ -148,32 +219,118 @@ impl VertexRow<'_> {
     }
 }
 
-/// The row's node lattice for `n` points: nodes at i₀ + 4c, c = 0 … nc, with
-/// i₀ ∈ (−4, 0] chosen so that the last node is the last point (n − 1). `None` when
-/// fewer than five nodes fit (the row is then solved point by point).
-fn lattice(n: usize) -> Option<(i32, usize)> {
-    let last = n.checked_sub(1)? as i64;
-    let step = STEP as i64;
-    let i0 = -((step - last % step) % step);
-    let nc = ((last - i0) / step) as usize;
-    (nc >= 4).then_some((i0 as i32, nc))
+/// A row's node lattice for `n` points: nodes at i₀ + 4c, c = 0 … n_c, the last on the
+/// last point (n − 1), with n_c a multiple of 2^top so that the level-`top` nodes
+/// (every 2^top-th) end there too, i₀ ∈ (−4·2^top, 0]. The top level is the coarsest of
+/// [`LEVELS`] with at least five nodes, whose pitch 4·2^top cells is below 2²⁷ Px raw
+/// (the bound of the differences below) and, above level 0, whose steps fit the mask.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Lattice {
+    i0: i32,
+    nc: usize,
+    top: usize,
+}
+
+impl Lattice {
+    fn of(n: usize, cell: i32) -> Option<Self> {
+        let last = n.checked_sub(1)? as i64;
+        (0..LEVELS).rev().find_map(|top| {
+            let span = (STEP << top) as i64;
+            let i0 = -((span - last % span) % span);
+            let nc = ((last - i0) / STEP as i64) as usize;
+            let fits = (nc >> top) >= 4
+                && (top == 0 || nc <= MASK_BITS)
+                && (cell as i64).saturating_mul(span) < 1 << 27;
+            fits.then_some(Self {
+                i0: i0 as i32,
+                nc,
+                top,
+            })
+        })
+    }
+
+    /// The point of lattice node c.
+    fn at(&self, c: usize) -> i64 {
+        self.i0 as i64 + (STEP * c) as i64
+    }
+
+    /// The walks of a row: 0 the level-`top` nodes, j ≥ 1 the middles of the level-
+    /// (top − j + 1) segments (the level-(top − j) nodes a refinement solves).
+    fn walks(&self) -> [Walk; LEVELS] {
+        core::array::from_fn(|j| {
+            let coarse = (STEP << self.top) as i32;
+            if j == 0 || j > self.top {
+                Walk {
+                    first: self.i0,
+                    pitch: coarse,
+                }
+            } else {
+                let pitch = coarse >> (j - 1);
+                Walk {
+                    first: self.i0 + pitch / 2,
+                    pitch,
+                }
+            }
+        })
+    }
 }
 
 /// Node displacements farther than this from the window's middle node's (Px raw:
-/// 128 px) are not interpolated: the segment is solved. It bounds the i32 arithmetic
-/// below (|Δ⁴| < 16 · 2²³, |Σ w d| < 194 · 2²³ < 2³¹ with Σ |w| ≤ 194).
-const SPREAD: i32 = 1 << 23;
+/// 512 px) are not interpolated: the segment is refined. It bounds the arithmetic
+/// below (|Δ⁴| < 16 · 2²⁵ and 3 |Δ⁴| < 2³¹ in i32, |Q| < 2⁴⁸ in i64).
+const SPREAD: i32 = 1 << 25;
 
-/// Computes the `n` points of row y into `out`: the nodes, then each segment by its
-/// cubic or, where the check fails, point by point.
+/// A node as a cubic reads it: its source, and whether it may serve (usable and within
+/// ±8192 px, Px raw ±2²⁹, so that the differences fit i32).
+type Node = ([i32; 2], bool);
+
+/// The lattice nodes of one row while it is built: those inside the row live in the
+/// row, those before it (i₀ < 0: at most 2^top − 1 < 4 of them) here.
+struct RowNodes<'o, 'r> {
+    out: &'o mut VertexRow<'r>,
+    lattice: Lattice,
+    before: [Node; 4],
+}
+
+impl RowNodes<'_, '_> {
+    fn node(&self, c: usize) -> Node {
+        let (src, usable) = match usize::try_from(self.lattice.at(c)) {
+            Ok(i) => (self.out.src(i), self.out.usable(i)),
+            Err(_) => self.before.get(c).copied().unwrap_or(([0; 2], false)),
+        };
+        let bounded = |v: i32| v > -(1 << 29) && v < 1 << 29;
+        (src, usable && bounded(src[0]) && bounded(src[1]))
+    }
+
+    /// Stores lattice node c as solved.
+    fn solved(&mut self, c: usize, p: &Solved) {
+        match usize::try_from(self.lattice.at(c)) {
+            Ok(i) => self.out.solved(i, p),
+            Err(_) => {
+                if let Some(b) = self.before.get_mut(c) {
+                    *b = (p.src, p.usable());
+                }
+            }
+        }
+    }
+
+    /// Keeps point i < 0 (before the row) when it is a lattice node, as interpolated.
+    fn before_node(&mut self, i: i64, src: [i32; 2]) {
+        let k = i - self.lattice.i0 as i64;
+        if k % STEP as i64 == 0 {
+            let c = usize::try_from(k / STEP as i64).ok();
+            if let Some(b) = c.and_then(|c| self.before.get_mut(c)) {
+                *b = (src, true);
+            }
+        }
+    }
+}
+
+/// Computes the `n` points of row y into `out`: the level-`top` nodes, then level by
+/// level each segment by its cubic or, where the check fails, refined (module docs).
 fn sparse_row(n: usize, y: i32, cell: i32, out: &mut VertexRow<'_>, solver: &mut impl RowSolver) {
-    // Cells up to 512 px (a pitch below 2²⁷ Px raw, which bounds the differences
-    // below); larger cells are solved point by point.
-    let lattice = cell
-        .checked_mul(STEP as i32)
-        .filter(|p| *p < 1 << 27)
-        .and_then(|p| Some((p, lattice(n)?)));
-    let Some((pitch, (i0, nc))) = lattice else {
+    let Some(lattice) = Lattice::of(n, cell) else {
+        // Too short for five nodes, or cells above 512 px: point by point.
         let mut hint = y;
         for i in 0..n {
             let p = solver.point(i as u16, y, hint);
@@ -182,142 +339,240 @@ fn sparse_row(n: usize, y: i32, cell: i32, out: &mut VertexRow<'_>, solver: &mut
         }
         return;
     };
-    let step = STEP as i64;
-    let at = |c: usize| i0 as i64 + step * c as i64;
-    // The nodes; the first may lie before the row (i₀ < 0): kept here.
-    let mut before = Solved::default();
-    for c in 0..=nc {
-        let p = solver.node(c as u16, y);
-        match usize::try_from(at(c)) {
-            Ok(i) => out.solved(i, &p),
-            Err(_) => before = p,
-        }
-    }
-    // A node serves in a cubic when it is usable and within ±8192 px (Px raw ±2²⁹), so
-    // that the differences below fit i32.
-    let node = |out: &mut VertexRow<'_>, c: usize| -> ([i32; 2], bool) {
-        let (src, usable) = match usize::try_from(at(c)) {
-            Ok(i) => (out.src(i), out.usable(i)),
-            Err(_) => (before.src, before.usable()),
-        };
-        let bounded = |v: i32| v > -(1 << 29) && v < 1 << 29;
-        (src, usable && bounded(src[0]) && bounded(src[1]))
+    let Lattice { nc, top, .. } = lattice;
+    let mut nodes = RowNodes {
+        out,
+        lattice,
+        before: [([0; 2], false); 4],
     };
-    // A window of five nodes from w0 (nc ≥ 4), slid along the row.
-    let mut w0 = 0usize;
-    let mut win = [
-        node(out, 0),
-        node(out, 1),
-        node(out, 2),
-        node(out, 3),
-        node(out, 4),
-    ];
-    for c in 0..nc {
-        let s5 = c.saturating_sub(1).min(nc - 4);
-        if w0 < s5 {
-            // s5 grows by at most one per segment.
-            win = [win[1], win[2], win[3], win[4], node(out, s5 + 4)];
-            w0 = s5;
-        }
-        // The stencil (four nodes from s, inside the window) and the segment's weights.
-        let (s, w) = if c == 0 {
-            (0, &W_FIRST)
-        } else if c + 1 == nc {
-            (nc - 3, &W_LAST)
-        } else {
-            (c - 1, &W_MID)
-        };
-        let so = s - w0;
-        let usable = win[so].1 && win[so + 1].1 && win[so + 2].1 && win[so + 3].1;
-        // The Δ⁴ check reads all five; all are bounded when the stencil and the fifth
-        // node are.
-        let bounded = usable && win[if so == 0 { 4 } else { 0 }].1;
-        // Differences from the middle node, x less the output's own step (the
-        // displacement's differences: small for any rotation, and Lagrange weights
-        // reproduce the linear part exactly), and Δ⁴ = Σ (1, −4, 6, −4, 1) v (the
-        // coefficients sum to zero and cancel the linear part: the same value).
-        let mid = win[2].0;
-        let mut d = [[0i32; 2]; 5];
-        let mut near = bounded;
-        if bounded {
-            // |v|, |mid| < 2²⁹ and |lin| ≤ 2·pitch < 2²⁸: every difference is below
-            // 2³⁰ + 2²⁸ < 2³¹.
-            let within = |v: i32| (v as u32).wrapping_add(SPREAD as u32) < 2 * SPREAD as u32;
-            let mut lin = pitch.wrapping_mul(-2);
-            for (da, node) in d.iter_mut().zip(&win) {
-                let vx = node.0[0] - mid[0] - lin;
-                let vy = node.0[1] - mid[1];
-                near &= within(vx) && within(vy);
-                *da = [vx, vy];
-                lin = lin.wrapping_add(pitch);
+    // The level-top nodes, on walk 0.
+    let mut hint = y;
+    for k in 0..=nc >> top {
+        let p = solver.node(0, k as u16, y, hint);
+        hint = p.src[1];
+        nodes.solved(k << top, &p);
+    }
+    // Bit c: lattice step c lies in a segment that a coarser level accepted.
+    let mut accepted = [0u32; MASK_BITS / 32];
+    let is_accepted =
+        |acc: &[u32], c: usize| acc.get(c / 32).is_some_and(|w| w >> (c % 32) & 1 != 0);
+    for level in (0..=top).rev() {
+        let span = 1usize << level;
+        let ncl = nc >> level;
+        // The level's node pitch in Px raw (below 2²⁷: [`Lattice::of`]).
+        let pitch = cell.wrapping_mul((STEP << level) as i32);
+        for cl in 0..ncl {
+            let c = cl << level;
+            if level < top && is_accepted(&accepted, c) {
+                continue;
             }
-        }
-        let d4 = |k: usize| d[0][k] - 4 * d[1][k] + 6 * d[2][k] - 4 * d[3][k] + d[4][k];
-        // 3/64 · |Δ⁴| ≤ TOLERANCE (|Δ⁴| < 2²⁷ by SPREAD).
-        let bound = 64 * TOLERANCE as u32;
-        let smooth = near && 3 * d4(0).unsigned_abs() <= bound && 3 * d4(1).unsigned_abs() <= bound;
-        let base = at(c);
-        if smooth {
-            for (m, wm) in w.iter().enumerate() {
-                let i = base + 1 + m as i64;
-                if i < 0 || i >= n as i64 {
-                    continue;
-                }
-                let v = |k: usize| {
-                    let sum = wm[0] * d[so][k]
-                        + wm[1] * d[so + 1][k]
-                        + wm[2] * d[so + 2][k]
-                        + wm[3] * d[so + 3][k];
-                    // v = mid + (its output step) + Σ w d_a / 128, rounded to nearest;
-                    // |sum| < 194 · 2²³ < 2³¹ by SPREAD; the adds saturate.
-                    let lin = if k == 0 {
-                        (i - at(w0 + 2)) as i32 * cell
-                    } else {
-                        0
-                    };
-                    mid[k].saturating_add(lin.saturating_add((sum + 64) >> 7))
+            // The five level-L nodes around the segment, from s5; the stencil (four of
+            // them from s) and its kind.
+            let s5 = cl.saturating_sub(1).min(ncl - 4);
+            let win: [Node; 5] = core::array::from_fn(|a| nodes.node((s5 + a) << level));
+            let (s, kind) = if cl == 0 {
+                (0, FIRST)
+            } else if cl + 1 == ncl {
+                (ncl - 3, LAST)
+            } else {
+                (cl - 1, MID)
+            };
+            let so = s - s5;
+            let fit = cubic_differences(&win, pitch);
+            if let Some(d) = fit {
+                // Accepted: its N − 1 points (finer nodes included) on the cubic.
+                let seg = Segment {
+                    kind,
+                    d: [d[so], d[so + 1], d[so + 2], d[so + 3]],
+                    mid: win[2].0,
+                    base: lattice.at(c),
+                    // x's output step from the middle node at the segment's start, Px
+                    // raw: |·| ≤ 2 pitches < 2²⁸.
+                    lin: ((lattice.at(c) - lattice.at((s5 + 2) << level)) as i32)
+                        .wrapping_mul(cell),
+                    cell,
                 };
-                out.interpolated(i as usize, [v(0), v(1)]);
-            }
-        } else {
-            let hint = win[c - w0].0[1];
-            for m in 1..STEP as i64 {
-                let i = base + m;
-                if i < 0 || i >= n as i64 {
-                    continue;
+                match level {
+                    0 => seg.fill::<0>(&mut nodes),
+                    1 => seg.fill::<1>(&mut nodes),
+                    _ => seg.fill::<2>(&mut nodes),
                 }
-                let p = solver.point(i as u16, y, hint);
-                out.solved(i as usize, &p);
+                if level > 0 {
+                    for step in c..c + span {
+                        if let Some(w) = accepted.get_mut(step / 32) {
+                            *w |= 1 << (step % 32);
+                        }
+                    }
+                }
+            } else if level > 0 {
+                // Refined: its middle, a level-(L − 1) node, on walk top − L + 1.
+                let hint = win[cl - s5].0[1];
+                let p = solver.node(top - level + 1, cl as u16, y, hint);
+                nodes.solved(c + span / 2, &p);
+            } else {
+                let hint = win[cl - s5].0[1];
+                let base = lattice.at(c);
+                for m in 1..STEP as i64 {
+                    if let Ok(i) = usize::try_from(base + m) {
+                        let p = solver.point(i as u16, y, hint);
+                        nodes.out.solved(i, &p);
+                    }
+                }
             }
         }
     }
 }
 
-/// Rows on the knots: a walker over the nodes (pitch 4 cells) and one for single points.
+/// An accepted segment: its cubic's stencil kind and node differences, the middle
+/// node of its window, its first point and x's output step there.
+struct Segment {
+    kind: usize,
+    d: [[i32; 2]; 4],
+    mid: [i32; 2],
+    base: i64,
+    lin: i32,
+    cell: i32,
+}
+
+impl Segment {
+    /// Its N − 1 = 4·2^LEVEL − 1 inner points by forward differences of Q (module docs).
+    #[inline(always)]
+    fn fill<const LEVEL: usize>(&self, nodes: &mut RowNodes<'_, '_>) {
+        let n = (STEP << LEVEL) as i64;
+        // Q → d: 2N³ = 2^sh, sh = 3·log₂N + 1; Q(0) carries the rounding N³.
+        let sh = 3 * n.trailing_zeros() + 1;
+        let Some(fd) = FD.get(LEVEL).and_then(|l| l.get(self.kind)) else {
+            return;
+        };
+        // Σ_a FD[k][a] d_a: |FD| ≤ 2¹⁴, |d| < 2²⁵, four terms: below 2⁴¹.
+        let start = |k: usize| -> [i64; 4] {
+            core::array::from_fn(|r| {
+                let w = fd[r];
+                mul_i32(w[0], self.d[0][k])
+                    + mul_i32(w[1], self.d[1][k])
+                    + mul_i32(w[2], self.d[2][k])
+                    + mul_i32(w[3], self.d[3][k])
+            })
+        };
+        // One coordinate's values Q/2N³, point after point: Q and its differences one
+        // step on (three adds). |Q/2N³| is the cubic of differences below 2²⁵ (Lebesgue
+        // constant < 2): it fits i32. One coordinate at a time keeps the state in
+        // registers.
+        let walk = |k: usize| {
+            let [mut q0, mut q1, mut q2, q3] = start(k);
+            q0 += n * n * n;
+            move || {
+                q0 += q1;
+                q1 += q2;
+                q2 += q3;
+                (q0 >> sh) as i32
+            }
+        };
+        let (mut next_x, mut next_y) = (walk(0), walk(1));
+        // x less its output step from the middle node, which the points add back.
+        let mut lin = self.lin;
+        let [mx, my] = self.mid;
+        let mut step_x = move || {
+            lin = lin.wrapping_add(self.cell);
+            mx.saturating_add(lin.saturating_add(next_x()))
+        };
+        // Points before the row (i₀ < 0, the row's first segments): only its lattice
+        // nodes are kept, for the finer windows.
+        let mut m = 1;
+        while m < n && self.base + m < 0 {
+            let src = [step_x(), my.saturating_add(next_y())];
+            nodes.before_node(self.base + m, src);
+            m += 1;
+        }
+        let out = &mut *nodes.out;
+        let (lo, hi) = ((self.base + m) as usize, (self.base + n) as usize);
+        let Some(row) = out.row.get_mut(lo..hi) else {
+            return;
+        };
+        for v in row.iter_mut() {
+            v.x = step_x();
+        }
+        // Camera::contains with the bounds hoisted: between usable nodes (converged, in
+        // range) only the frame is looked at.
+        let half = 1i32 << (PX_FRAC - 1);
+        let [w, h] =
+            [out.camera.width(), out.camera.height()].map(|d| ((d as i32) << PX_FRAC) - half);
+        let mut valid = 0u32;
+        for v in row.iter_mut() {
+            v.y = my.saturating_add(next_y());
+            let inside = v.x >= -half && v.x <= w && v.y >= -half && v.y <= h;
+            valid += inside as u32;
+            v.status = if inside {
+                VertexStatus::Valid
+            } else {
+                VertexStatus::OutsideFrame
+            };
+        }
+        out.stats.valid += valid;
+        out.stats.invalid += (hi - lo) as u32 - valid;
+    }
+}
+
+/// The differences of five nodes `win` (pitch apart, Px raw) from the middle one, x less
+/// the output's own step (the displacement's differences: small for any rotation, and
+/// Lagrange weights reproduce the linear part exactly), when the cubic through them
+/// passes the check: all usable, within [`SPREAD`] of the middle node, and
+/// 3/64 · |Δ⁴| ≤ [`TOLERANCE`] for both coordinates, Δ⁴ = Σ (1, −4, 6, −4, 1) d (the
+/// coefficients sum to zero and cancel the linear part).
+fn cubic_differences(win: &[Node; 5], pitch: i32) -> Option<[[i32; 2]; 5]> {
+    if !win.iter().all(|n| n.1) {
+        return None;
+    }
+    let mid = win[2].0;
+    // |v|, |mid| < 2²⁹ and |lin| ≤ 2·pitch < 2²⁸: every difference is below
+    // 2³⁰ + 2²⁸ < 2³¹.
+    let within = |v: i32| (v as u32).wrapping_add(SPREAD as u32) < 2 * SPREAD as u32;
+    let mut d = [[0i32; 2]; 5];
+    let mut lin = pitch.wrapping_mul(-2);
+    for (da, node) in d.iter_mut().zip(win) {
+        let vx = node.0[0] - mid[0] - lin;
+        let vy = node.0[1] - mid[1];
+        if !(within(vx) && within(vy)) {
+            return None;
+        }
+        *da = [vx, vy];
+        lin = lin.wrapping_add(pitch);
+    }
+    let d4 = |k: usize| d[0][k] - 4 * d[1][k] + 6 * d[2][k] - 4 * d[3][k] + d[4][k];
+    // 3/64 · |Δ⁴| ≤ TOLERANCE (|Δ⁴| < 2²⁹ by SPREAD: 3 |Δ⁴| < 2³¹).
+    let bound = 64 * TOLERANCE as u32;
+    (3 * d4(0).unsigned_abs() <= bound && 3 * d4(1).unsigned_abs() <= bound).then_some(d)
+}
+
+/// Rows on the knots: a walker per walk ([`Walk`]) and one for single points.
 struct OnKnots<'k, 'a, const K: usize> {
     knots: &'k Knots<'a, K>,
-    nodes: RowWalker<'k, 'a, K>,
+    walks: [RowWalker<'k, 'a, K>; LEVELS],
     points: RowWalker<'k, 'a, K>,
 }
 
 impl<'k, 'a, const K: usize> OnKnots<'k, 'a, K> {
-    /// The walkers for rows whose point 0 is at `x0` (Px raw) and whose node 0 is point
-    /// `i0`, nodes `step` points apart, spanning to `end`.
+    /// The walkers for rows whose point 0 is at `x0` (Px raw), `walks` of points `cell`
+    /// apart, spanning to `end`.
     fn new(
         knots: &'k Knots<'a, K>,
         [x0, y0]: [i32; 2],
-        (i0, step): (i32, usize),
+        walks: [Walk; LEVELS],
         cell: i32,
         end: [i32; 2],
     ) -> Result<Self, WarpError> {
+        let walker = |w: Walk| {
+            RowWalker::spanning(
+                knots,
+                [x0.saturating_add(w.first.saturating_mul(cell)), y0],
+                cell.saturating_mul(w.pitch),
+                end,
+            )
+        };
+        let [a, b, c] = walks;
         Ok(Self {
             knots,
-            nodes: RowWalker::spanning(
-                knots,
-                [x0 + i0 * cell, y0],
-                cell.saturating_mul(step as i32),
-                end,
-            )?,
+            walks: [walker(a)?, walker(b)?, walker(c)?],
             points: RowWalker::spanning(knots, [x0, y0], cell, end)?,
         })
     }
@@ -333,8 +588,13 @@ fn on_knots((p, moves): (KnotPoint, u32)) -> Solved {
 }
 
 impl<const K: usize> RowSolver for OnKnots<'_, '_, K> {
-    fn node(&mut self, c: u16, y: i32) -> Solved {
-        on_knots(self.nodes.point(c, y))
+    fn node(&mut self, walk: usize, k: u16, y: i32, hint: i32) -> Solved {
+        match self.walks.get_mut(walk) {
+            // Walk 0 visits every node of a row in order.
+            Some(w) if walk == 0 => on_knots(w.point(k, y)),
+            Some(w) => on_knots(w.point_near(k, y, hint)),
+            None => Solved::default(),
+        }
     }
 
     fn point(&mut self, i: u16, y: i32, hint: i32) -> Solved {
@@ -344,15 +604,13 @@ impl<const K: usize> RowSolver for OnKnots<'_, '_, K> {
 }
 
 /// Rows by the exact iteration (lens cameras), each node's iteration starting from the
-/// node before it; the first error is kept.
+/// hint; the first error is kept.
 struct Exact<'w, 'a, O: ?Sized> {
     warp: &'w FrameWarp<'a, O>,
-    /// x of point 0 and of node 0, and the cell (Px raw); points between nodes.
+    /// x of point 0 and the cell (Px raw); the walks.
     x0: i32,
-    node0: i32,
     cell: i32,
-    step: i32,
-    guess: i32,
+    walks: [Walk; LEVELS],
     error: Option<WarpError>,
 }
 
@@ -374,14 +632,11 @@ impl<O: OrientationSource + ?Sized> Exact<'_, '_, O> {
 }
 
 impl<O: OrientationSource + ?Sized> RowSolver for Exact<'_, '_, O> {
-    fn node(&mut self, c: u16, y: i32) -> Solved {
-        if c == 0 {
-            self.guess = y;
-        }
-        let x = self.node0 + self.step * c as i32 * self.cell;
-        let p = self.solve(x, y, self.guess);
-        self.guess = p.src[1];
-        p
+    fn node(&mut self, walk: usize, k: u16, y: i32, hint: i32) -> Solved {
+        let w = self.walks.get(walk).copied().unwrap_or_default();
+        let i = w.first.saturating_add(w.pitch.saturating_mul(k as i32));
+        let x = self.x0.saturating_add(i.saturating_mul(self.cell));
+        self.solve(x, y, hint)
     }
 
     fn point(&mut self, i: u16, y: i32, hint: i32) -> Solved {
@@ -403,17 +658,14 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
     // [`build_on_knots`]).
     if warp.camera.has_distortion() {
         let cell = (grid.cell as i32) << PX_FRAC;
-        let exact = |half: i32, i0: i32, step: usize| Exact {
+        let exact = |x0: i32, walks: [Walk; LEVELS]| Exact {
             warp,
-            x0: half,
-            node0: half + i0 * cell,
+            x0,
             cell,
-            step: step as i32,
-            guess: 0,
+            walks,
             error: None,
         };
-        let i0 = lattice(grid.cols as usize).map_or(0, |l| l.0);
-        let (mut v, mut c) = (exact(0, i0, STEP), exact(cell / 2, 0, CENTRE_STEP));
+        let (mut v, mut c) = (exact(0, vertex_walks(grid)), exact(cell / 2, CENTRE_WALKS));
         let stats = build(grid, warp.camera, out, stride, scratch, &mut v, &mut c)?;
         return match v.error.or(c.error) {
             Some(e) => Err(e),
@@ -438,18 +690,29 @@ pub fn build_on_knots<const K: usize>(
     let (x_last, y_last) = grid.position(grid.cols - 1, grid.rows - 1);
     // The grid is ≤ 16384 px: its positions fit i32 in Px.
     let end = [(x_last as i32) << PX_FRAC, (y_last as i32) << PX_FRAC];
-    let cols = grid.cols as usize;
-    let i0 = lattice(cols).map_or(0, |l| l.0);
-    // A pitch of four cells at 2 f_x or more is beyond the walker (cells of f/2 and
-    // more, a grid of a few vertices): the fast mesh then.
+    // A pitch of 2 f_x or more is beyond the walker (cells of f/8 and more, a grid of a
+    // few vertices): the fast mesh then.
     match (
-        OnKnots::new(knots, [0, 0], (i0, STEP), cell, end),
-        OnKnots::new(knots, [half, half], (0, CENTRE_STEP), cell, end),
+        OnKnots::new(knots, [0, 0], vertex_walks(grid), cell, end),
+        OnKnots::new(knots, [half, half], CENTRE_WALKS, cell, end),
     ) {
         (Ok(mut v), Ok(mut c)) => build(grid, knots.camera(), out, stride, scratch, &mut v, &mut c),
         _ => super::fast::build_on_knots(knots, grid, out, stride, scratch),
     }
 }
+
+/// The walks of the vertex rows of `grid` ([`Lattice::walks`]; any walk when the rows
+/// are solved point by point).
+fn vertex_walks(grid: MeshGrid) -> [Walk; LEVELS] {
+    let cell = (grid.cell as i32) << PX_FRAC;
+    Lattice::of(grid.cols as usize, cell).map_or(CENTRE_WALKS, |l| l.walks())
+}
+
+/// The centre rows' walk: every [`CENTRE_STEP`]th centre.
+const CENTRE_WALKS: [Walk; LEVELS] = [Walk {
+    first: 0,
+    pitch: CENTRE_STEP as i32,
+}; LEVELS];
 
 /// The vertex rows, then the balancing with the centre rows.
 fn build(
@@ -522,7 +785,7 @@ fn centre_errors(
         let p = if i == last && !i.is_multiple_of(CENTRE_STEP) {
             solver.point(i as u16, y, hint)
         } else {
-            let p = solver.node(c, y);
+            let p = solver.node(0, c, y, hint);
             c += 1;
             p
         };
@@ -648,13 +911,19 @@ mod tests {
     struct Analytic<F> {
         f: F,
         cell: i32,
-        i0: i32,
+        walks: [Walk; LEVELS],
         solved: Vec<u16>,
+        /// Nodes solved on the refinement walks: (walk, k).
+        refined: Vec<(usize, u16)>,
     }
 
     impl<F: Fn(i64) -> [i32; 2]> RowSolver for Analytic<F> {
-        fn node(&mut self, c: u16, _y: i32) -> Solved {
-            let x = (self.i0 as i64 + STEP as i64 * c as i64) * self.cell as i64;
+        fn node(&mut self, walk: usize, k: u16, _y: i32, _hint: i32) -> Solved {
+            let w = self.walks[walk];
+            if walk > 0 {
+                self.refined.push((walk, k));
+            }
+            let x = (w.first as i64 + w.pitch as i64 * k as i64) * self.cell as i64;
             Solved {
                 src: (self.f)(x),
                 converged: true,
@@ -674,14 +943,18 @@ mod tests {
         }
     }
 
-    fn row_of<F: Fn(i64) -> [i32; 2]>(n: usize, f: F) -> (Vec<Vertex>, Vec<u16>) {
+    /// The row of n points of f, the points solved one by one and the refinement nodes.
+    type Row = (Vec<Vertex>, Vec<u16>, Vec<(usize, u16)>);
+
+    fn row_of<F: Fn(i64) -> [i32; 2]>(n: usize, f: F) -> Row {
         let cam = camera(1280, 720, 1000.0, [0.0; 2]);
         let cell = 16 << PX_FRAC;
         let mut solver = Analytic {
             f,
             cell,
-            i0: lattice(n).map_or(0, |l| l.0),
+            walks: Lattice::of(n, cell).map_or([Walk::default(); LEVELS], |l| l.walks()),
             solved: Vec::new(),
+            refined: Vec::new(),
         };
         let mut row = vec![Vertex::default(); n];
         let mut stats = MeshStats::default();
@@ -691,7 +964,7 @@ mod tests {
             stats: &mut stats,
         };
         sparse_row(n, 0, cell, &mut out, &mut solver);
-        (row, solver.solved)
+        (row, solver.solved, solver.refined)
     }
 
     #[test]
@@ -707,8 +980,12 @@ mod tests {
             ]
         };
         for n in [81, 80, 121, 17] {
-            let (row, solved) = row_of(n, smooth);
-            assert!(solved.is_empty(), "{n}: {solved:?}");
+            let (row, solved, refined) = row_of(n, smooth);
+            // A quadratic: every level-2 cubic is exact (17 points start at level 0).
+            assert!(
+                solved.is_empty() && refined.is_empty(),
+                "{n}: {solved:?} {refined:?}"
+            );
             for (i, v) in row.iter().enumerate() {
                 let want = smooth(i as i64 * (16 << PX_FRAC));
                 assert!(
@@ -723,8 +1000,17 @@ mod tests {
             let u = x as f64 / 65_536.0;
             [px(u + 0.01 * (u - 500.0).max(0.0)), px(100.0)]
         };
-        let (row, solved) = row_of(81, kinked);
+        let (row, solved, refined) = row_of(81, kinked);
         assert!(!solved.is_empty() && solved.len() < 40, "{solved:?}");
+        // Every level-2 window (1024 of the row's 1280 px) sees the kink: their five
+        // middles are solved; of the ten level-1 segments only those whose window
+        // (512 px) reaches x = 500 px are refined: 5 + 5 of the 15 finer nodes.
+        assert_eq!(
+            refined.iter().filter(|r| r.0 == 1).count(),
+            5,
+            "{refined:?}"
+        );
+        assert_eq!(refined.len(), 10, "{refined:?}");
         assert!(
             solved.iter().all(|&i| (i as i32 * 16 - 500).abs() < 4 * 64),
             "{solved:?}"
@@ -739,7 +1025,7 @@ mod tests {
             );
         }
         // Rows too short for five nodes are solved point by point.
-        let (_, solved) = row_of(12, smooth);
+        let (_, solved, _) = row_of(12, smooth);
         assert_eq!(solved.len(), 12);
     }
 
@@ -757,7 +1043,7 @@ mod tests {
             |x: i64| [(x as i32).wrapping_mul(977), -(x as i32).wrapping_mul(31)],
             |_| [1 << 29, -(1 << 29)],
         ] {
-            let (row, solved) = row_of(81, f);
+            let (row, solved, _) = row_of(81, f);
             // Every interpolated point lies between nodes that passed the checks.
             assert!(row.len() == 81 && !solved.is_empty());
         }
