@@ -141,12 +141,14 @@ def main():
       "measured beside it for comparison — the headline rows stay the default "
       "configuration. Frames: 1280 × 720, "
       "f = 1000 px, 20 ms readout, a 10 rad/s rotation (the stress case of "
-      "docs/warp-accuracy.md), 4 frames 3 ms apart; the virtual orientation from the core's "
+      "docs/warp-accuracy.md; the `_1rad` rows: the same at 1 rad/s, a moderate motion), "
+      "4 frames 3 ms apart; the virtual orientation from the core's "
       "Bell et al. smoother (zero lookahead, 10 % crop per side). A frame (`frame_total`) "
       "is the smoother step, the orientation knots (`knots`: up to 65 knots, here one "
       "per timeline entry of the 2 kHz timeline inside the frame's lookup span), 32 strips "
-      "on the knots and the 16-px sparse mesh (`MeshFit::Sparse`: every 4th vertex of a row "
-      "solved on the knots, checked cubics between, docs/warp-accuracy.md); the fast mesh, "
+      "on the knots and the 16-px sparse mesh (`MeshFit::Sparse`: nodes every 16th vertex "
+      "of a row solved on the knots, refined to every 8th and 4th where the run-time check "
+      "fails, checked cubics between, docs/warp-accuracy.md); the fast mesh, "
       "the exact strips and the exact and balanced meshes are measured for comparison.")
     p("")
     p("<!-- summary:begin -->")
@@ -172,6 +174,10 @@ def main():
     p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px sparse mesh, 1280 × 720, the "
       f"issue's budget): {warp:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
       + ("met" if warp <= M4F_FRAME_MAX else f"{warp / M4F_FRAME_MAX:.0f}× over"))
+    slow = sum(mean(m4, r) for r in ("knots_1rad", "strips_32_1rad", "mesh_16px_sparse_1rad"))
+    p(f"- Cortex-M4F warp of a frame at a moderate 1 rad/s (same geometry; the sparse mesh "
+      f"refines less): {slow:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
+      + ("met" if slow <= M4F_FRAME_MAX else f"{slow / M4F_FRAME_MAX:.0f}× over"))
     fr = mean(m4, "frame_total")
     p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px sparse mesh): "
       f"{fr:,.0f} instructions.")

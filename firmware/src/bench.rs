@@ -98,6 +98,14 @@ pub const MESH_FAST: Region = region(23, "mesh_16px_fast", "frame");
 /// The 16-px mesh on the knots, every 4th point of a row solved and cubics between
 /// ([`sparse::build_on_knots`], `MeshFit::Sparse`): the on-target default.
 pub const MESH_SPARSE: Region = region(25, "mesh_16px_sparse", "frame");
+/// [`KNOTS`], [`STRIPS`] and [`MESH_SPARSE`] at a moderate rotation
+/// ([`FrameBench::moderate_rate`], what a hovering drone sees), same frame geometry: the
+/// sparse mesh's refinement, and so its cost, depends on the motion.
+pub const MODERATE: [Region; 3] = [
+    region(26, "knots_1rad", "frame"),
+    region(27, "strips_32_1rad", "frame"),
+    region(28, "mesh_16px_sparse_1rad", "frame"),
+];
 /// The 16-px mesh, exact vertices balanced by a solve per cell (`MeshFit::Balanced`).
 pub const MESH_BALANCED: Region = region(18, "mesh_16px_balanced", "frame");
 /// The 16-px mesh, exact fit.
@@ -109,7 +117,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 22] = [
+pub const REGIONS: [Region; 25] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -132,6 +140,9 @@ pub const REGIONS: [Region; 22] = [
     MESH_BALANCED,
     MESH_EXACT,
     FRAME,
+    MODERATE[0],
+    MODERATE[1],
+    MODERATE[2],
 ];
 
 fn mark(index: usize) {
@@ -265,14 +276,18 @@ pub struct FrameBench {
     pub frames: u32,
     /// Rotation rate, rad/s, about a fixed oblique axis.
     pub rate: f64,
+    /// The moderate rate of the [`MODERATE`] regions, rad/s, about the same axis.
+    pub moderate_rate: f64,
 }
 
 impl Default for FrameBench {
-    /// 4 frames at 10 rad/s (the host warp bench's and docs/warp-accuracy.md's stress case).
+    /// 4 frames at 10 rad/s (the host warp bench's and docs/warp-accuracy.md's stress
+    /// case), and at 1 rad/s for the [`MODERATE`] regions.
     fn default() -> Self {
         Self {
             frames: 4,
             rate: 10.0,
+            moderate_rate: 1.0,
         }
     }
 }
@@ -366,11 +381,7 @@ pub fn run_frames<const N: usize>(
         return out;
     };
     let stride = grid.cols as usize;
-    let sum = |v: &[Vertex]| {
-        v.iter()
-            .take(grid.len())
-            .fold(0i64, |s, v| s + v.x as i64 + v.y as i64)
-    };
+    let sum = |v: &[Vertex]| mesh_checksum(grid, v);
     for k in 0..cfg.frames {
         let t_frame = Instant::from_micros(100_000 + 3_000 * k as i64);
         // Parts one by one.
@@ -395,15 +406,7 @@ pub fn run_frames<const N: usize>(
         match measure(STRIPS, || {
             StripTable::<32>::build_on_knots(black_box(&warp), black_box(&knots))
         }) {
-            Ok(s) => {
-                for st in s.strips() {
-                    for row in st.homography.m {
-                        for x in row {
-                            out.strips_sum = out.strips_sum.wrapping_add(x);
-                        }
-                    }
-                }
-            }
+            Ok(s) => out.strips_sum = out.strips_sum.wrapping_add(strips_checksum(&s)),
             Err(_) => out.errors += 1,
         }
         let exact_strips = measure(STRIPS_EXACT, || StripTable::<32>::build(black_box(&warp)));
@@ -443,6 +446,70 @@ pub fn run_frames<const N: usize>(
         out.sparse_sum += sum(vertices);
     }
     out
+}
+
+/// The [`MODERATE`] regions: per frame the smoother (not measured), then the knots,
+/// 32 strips on them and the sparse 16-px mesh on a `timeline` of the moderate motion;
+/// the sums of the strips and the mesh into a [`FrameOutcome`] (`strips_sum`,
+/// `sparse_sum`, `errors`).
+pub fn run_moderate_frames<const N: usize>(
+    cfg: FrameBench,
+    camera: &Camera,
+    timeline: &Timeline<N>,
+    vertices: &mut [Vertex],
+    scratch: &mut [[i32; 2]],
+) -> FrameOutcome {
+    let mut out = FrameOutcome::default();
+    let (Ok(grid), Ok(mut bell)) = (
+        MeshGrid::covering(camera, 16),
+        Bell::new(camera, &bench_smoother_params()),
+    ) else {
+        out.errors += 1;
+        return out;
+    };
+    let [knots_region, strips_region, mesh_region] = MODERATE;
+    for k in 0..cfg.frames {
+        let t_frame = Instant::from_micros(100_000 + 3_000 * k as i64);
+        let qv = bell
+            .update(camera, t_frame, timeline)
+            .map_or(Quat::IDENTITY, |o| o.orientation);
+        let warp = FrameWarp::new(camera, t_frame, qv, timeline);
+        let Ok(knots) = measure(knots_region, || {
+            Knots::<DEFAULT_KNOTS>::new(black_box(&warp))
+        }) else {
+            out.errors += 1;
+            continue;
+        };
+        match measure(strips_region, || {
+            StripTable::<32>::build_on_knots(black_box(&warp), black_box(&knots))
+        }) {
+            Ok(s) => out.strips_sum = out.strips_sum.wrapping_add(strips_checksum(&s)),
+            Err(_) => out.errors += 1,
+        }
+        let stride = grid.cols as usize;
+        let sparse = measure(mesh_region, || {
+            sparse::build_on_knots(black_box(&knots), grid, vertices, stride, scratch)
+        });
+        out.errors += u32::from(sparse.is_err());
+        out.sparse_sum += mesh_checksum(grid, vertices);
+    }
+    out
+}
+
+/// The sum of the strip homographies' raw entries.
+fn strips_checksum(s: &StripTable<32>) -> i64 {
+    s.strips()
+        .iter()
+        .flat_map(|st| st.homography.m)
+        .flatten()
+        .fold(0i64, i64::wrapping_add)
+}
+
+/// The sum of the first `grid.len()` vertices' raw coordinates.
+fn mesh_checksum(grid: MeshGrid, v: &[Vertex]) -> i64 {
+    v.iter()
+        .take(grid.len())
+        .fold(0i64, |s, v| s + v.x as i64 + v.y as i64)
 }
 
 /// Builds the frame bench's timeline.
@@ -513,5 +580,11 @@ mod tests {
         assert_ne!(out.mesh_sum, 0);
         assert_ne!(out.fast_sum, 0);
         assert_ne!(out.sparse_sum, 0);
+        let cfg = FrameBench::default();
+        let slow = bench_timeline(cfg.moderate_rate);
+        let moderate = run_moderate_frames(cfg, &cam, &slow, &mut v, &mut s);
+        assert_eq!(moderate.errors, 0);
+        assert_ne!(moderate.sparse_sum, out.sparse_sum);
+        assert_ne!(moderate.strips_sum, 0);
     }
 }

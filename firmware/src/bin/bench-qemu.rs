@@ -143,8 +143,15 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
             let f = bench::run_frames(fcfg, &cam, &tl, &mut vertices, &mut scratch);
             writeln!(
                 out,
-                "check frames {} virtual_sum {} strips_sum {} fast_sum {} mesh_sum {} errors {}",
-                fcfg.frames, f.virtual_sum, f.strips_sum, f.fast_sum, f.mesh_sum, f.errors
+                "check frames {} virtual_sum {} strips_sum {} fast_sum {} sparse_sum {} mesh_sum {} errors {}",
+                fcfg.frames, f.virtual_sum, f.strips_sum, f.fast_sum, f.sparse_sum, f.mesh_sum, f.errors
+            )?;
+            let slow = bench::bench_timeline(fcfg.moderate_rate);
+            let m = bench::run_moderate_frames(fcfg, &cam, &slow, &mut vertices, &mut scratch);
+            writeln!(
+                out,
+                "check frames_1rad {} strips_sum {} sparse_sum {} errors {}",
+                fcfg.frames, m.strips_sum, m.sparse_sum, m.errors
             )?;
         }
         Err(_) => writeln!(out, "check frames camera error")?,
