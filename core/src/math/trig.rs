@@ -5,6 +5,9 @@
 //! angles, and a fixed cost — the right tool for a Cortex-M0 that has no FPU and a
 //! one-cycle multiplier at best.
 
+use super::q::shr_round;
+use super::wide::{mul_i32, mul_u32};
+
 /// atan(2⁻ⁱ) in Q30 rad, i = 0…31.
 const ATAN_TABLE: [i64; 32] = [
     843_314_857,
@@ -44,10 +47,11 @@ const ATAN_TABLE: [i64; 32] = [
 /// π/2 in Q30 rad.
 pub const HALF_PI_Q30: i64 = 1_686_629_713;
 
-/// The CORDIC start of both atan2 forms: (x, y) reduced to the right half-plane and
-/// shifted, with the angle of the reduction; `None` for (0, 0).
+/// The CORDIC start of every atan2 form: (x, y) reduced to the right half-plane and
+/// shifted left by `up`, with the angle of the reduction: (x, y, angle, up); `None` for
+/// (0, 0).
 #[inline(always)]
-fn cordic_start(y: i32, x: i32) -> Option<(i64, i64, i64)> {
+fn cordic_start(y: i32, x: i32) -> Option<(i64, i64, i64, u32)> {
     if x == 0 && y == 0 {
         return None;
     }
@@ -65,7 +69,7 @@ fn cordic_start(y: i32, x: i32) -> Option<(i64, i64, i64)> {
     // 1.65·√2 < 2^1.3 the values stay below 2^35 — far from the i64 bounds.
     let m = xs.unsigned_abs().max(ys.unsigned_abs());
     let up = 32 - (63 - m.leading_zeros() as i32); // ≥ 1: m ≤ 2^31
-    Some((xs << up, ys << up, base))
+    Some((xs << up, ys << up, base, up as u32))
 }
 
 /// atan2(y, x) for raw values of any common format with |x|, |y| < 2³¹, as Q30 rad in
@@ -89,7 +93,7 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
 
 /// [`atan2_q30`] by the textbook CORDIC loop, one branch on the sign of y per step.
 pub fn atan2_q30_plain(y: i32, x: i32) -> i64 {
-    let Some((mut xs, mut ys, base)) = cordic_start(y, x) else {
+    let Some((mut xs, mut ys, base, _)) = cordic_start(y, x) else {
         return 0;
     };
     let mut z: i64 = 0;
@@ -120,7 +124,7 @@ pub fn atan2_q30_plain(y: i32, x: i32) -> i64 {
 /// increment as the conditional negation (v ⊕ t) − t, which is v for t = 0 and −v for
 /// t = −1. The same additions in the same order, so the same result.
 pub fn atan2_q30_branchless(y: i32, x: i32) -> i64 {
-    let Some((mut xs, mut ys, base)) = cordic_start(y, x) else {
+    let Some((mut xs, mut ys, base, _)) = cordic_start(y, x) else {
         return 0;
     };
     let mut z: i64 = 0;
@@ -149,34 +153,95 @@ fn cordic_step(s: &mut (i64, i64, i64), i: usize) {
     s.2 += (ATAN_TABLE[i] ^ t) - t;
 }
 
-/// The steps 0…30 of two CORDICs, interleaved and unrolled (`i` a literal in each).
-#[cfg(target_pointer_width = "64")]
-macro_rules! cordic_pair_steps {
-    ($a:ident, $b:ident; $($i:literal)*) => {
-        $(
-            cordic_step(&mut $a, $i);
-            cordic_step(&mut $b, $i);
-        )*
-    };
+/// CORDIC steps of [`atan2_q30_short`] before its series.
+const SHORT_STEPS: usize = 6;
+
+/// round(2³⁰/3), round(2³⁰/5): the series' coefficients, Q30.
+const INV3_Q30: i64 = 357_913_941;
+const INV5_Q30: i64 = 214_748_365;
+
+/// 1/K₆ in Q32, K₆ = Π_{i<6} √(1 + 2⁻²ⁱ) = 1.646492 the gain of six CORDIC steps
+/// (round(2³²/K₆); below 2^31.3).
+const INV_GAIN6_Q32: u32 = 2_608_555_990;
+
+/// The six steps and the division of [`atan2_q30_short`]: (the angle, x after the steps,
+/// q = tan φ in Q30, the start's shift), `None` for (0, 0). See there for the ranges.
+#[inline(always)]
+fn short_steps(y: i32, x: i32) -> Option<(i64, i64, i32, u32)> {
+    let (xs, ys, base, up) = cordic_start(y, x)?;
+    let mut s = (xs, ys, 0i64);
+    let mut i = 0;
+    while i < SHORT_STEPS {
+        #[cfg(target_pointer_width = "64")]
+        cordic_step(&mut s, i);
+        #[cfg(not(target_pointer_width = "64"))]
+        {
+            let (dx, dy) = (s.1 >> i, s.0 >> i);
+            if s.1 > 0 {
+                s = (s.0 + dx, s.1 - dy, s.2 + ATAN_TABLE[i]);
+            } else {
+                s = (s.0 - dx, s.1 + dy, s.2 - ATAN_TABLE[i]);
+            }
+        }
+        i += 1;
+    }
+    // q = tan φ, Q30, truncated towards zero (|q| < 2^25.1). x > 2³²: the `max` changes
+    // nothing and shows the compiler a divisor ≥ 1 (no zero or overflow path, no panic).
+    let q = ((s.1 << 30) / s.0.max(1)) as i32;
+    let m = |a: i32, b: i32| shr_round(mul_i32(a, b), 30) as i32;
+    let u = m(q, q);
+    // atan q = q − q·u·(1/3 − u/5): c < 2^28.5, t = u·c < 2^18.7, q·t < 2^43.8.
+    let c = INV3_Q30 as i32 - m(u, INV5_Q30 as i32);
+    let t = m(u, c);
+    let phi = q as i64 - m(q, t) as i64;
+    Some(((base + s.2 + phi).clamp(-PI_Q30 + 1, PI_Q30), s.0, q, up))
 }
 
-/// ([`atan2_q30`]`(ya, xa)`, [`atan2_q30`]`(yb, xb)`) bit for bit. On a 64-bit host
-/// the two branchless CORDICs run side by side, unrolled: the same additions in the same
-/// order as [`atan2_q30_branchless`] for each, without the loop's counter and table
-/// index, and the two dependency chains (each step waits for the sign of the last y)
-/// overlap on a pipelined core. Elsewhere two calls.
-pub fn atan2_q30_pair(ya: i32, xa: i32, yb: i32, xb: i32) -> (i64, i64) {
-    #[cfg(target_pointer_width = "64")]
-    if let (Some((xsa, ysa, base_a)), Some((xsb, ysb, base_b))) =
-        (cordic_start(ya, xa), cordic_start(yb, xb))
-    {
-        let (mut a, mut b) = ((xsa, ysa, 0i64), (xsb, ysb, 0i64));
-        cordic_pair_steps!(a, b; 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23
-            24 25 26 27 28 29 30);
-        let wrap = |base: i64, z: i64| (base + z).clamp(-PI_Q30 + 1, PI_Q30);
-        return (wrap(base_a, a.2), wrap(base_b, b.2));
-    }
-    (atan2_q30(ya, xa), atan2_q30(yb, xb))
+/// atan2(y, x) as Q30 rad in (−π, π] like [`atan2_q30`], to a few units of 2⁻³⁰ rad
+/// (not bit for bit the same: a test bounds both against f64), for a fifth of its work:
+/// six CORDIC steps, then the rest of the angle from one division and a short series.
+///
+/// After steps 0…n−1 the residual angle φ of (x, y) is at most S_n = Σ_{j≥n} atan(2⁻ʲ)
+/// (each step takes |φ| to ||φ| − atan(2⁻ⁱ)| ≤ max(S_{i+1}, atan(2⁻ⁱ)) = S_{i+1}, the
+/// CORDIC condition): S₆ = 0.031249 < 2⁻⁵. There atan(φ) of q = tan φ = y/x is
+/// q − q³/3 + q⁵/5 with a remainder below |q|⁷/7 < 2⁻³⁵/7 (0.005 Q30 units). The errors
+/// that remain: the six table entries' rounding (≤ 3 units), the quotient's truncation
+/// (< 1) and the series' three roundings (≤ 1.5).
+///
+/// Ranges: the start leaves max(|x|, |y|) ∈ [2³², 2³³) with x ≥ 0; the steps' gain
+/// K₆ < 1.65 keeps |x|, |y| < 1.65·√2·2³³ < 2^34.3, and with |φ| ≤ S₆ x is at least
+/// 2³²·K₆·cos S₆ > 2³² (the divisor is positive) and |y| ≤ x tan S₆ < 2^29.3: y·2³⁰ <
+/// 2^59.3 fits i64.
+/// |q| < tan(S₆)·2³⁰ < 2^25.1, u = q² (Q30) < 2^20.2; every product below is of factors
+/// under 2³¹ (`mul_i32`: one instruction on a Cortex-M4, four MULS on the M0). The
+/// division is one instruction on a 64-bit host; on a Cortex-M it is the compiler's
+/// 64-bit division — the same quotient, so the same bits on every target.
+pub fn atan2_q30_short(y: i32, x: i32) -> i64 {
+    short_steps(y, x).map_or(0, |(angle, ..)| angle)
+}
+
+/// ([`atan2_q30_short`]`(y, x)`, |(x, y)|): the angle and the length in the units of x
+/// and y, rounded, with a relative error below 2⁻²⁸ (0 for (0, 0)) — no square root.
+///
+/// The steps rotate without normalising: x after them is K₆·|(x, y)|·2^up·cos φ (the
+/// start's shift `up`, the residual angle φ), so |(x, y)| = x·√(1 + q²)/(K₆·2^up) with
+/// q = tan φ. √(1 + u) = 1 + u/2 − u²/8 with a remainder below u³/16 < 2⁻³³ for
+/// u = q² < 2^−9.8. The factor f = (1/K₆)·√(1 + u) is Q32 below 2^31.3; x/8 < 2^31.3
+/// (x < 2^34.3, and x ≥ 2³² loses at most 2⁻²⁹ of it), so (x/8)·f is one u32 × u32
+/// product below 2^62.6, and the length its rounding shift by 29 + up ∈ [30, 61].
+pub fn atan2_norm_q30(y: i32, x: i32) -> (i64, i64) {
+    let Some((angle, xs, q, up)) = short_steps(y, x) else {
+        return (0, 0);
+    };
+    let m = |a: i32, b: i32| shr_round(mul_i32(a, b), 30);
+    let u = m(q, q); // Q30, < 2^20.2
+                     // g = √(1 + u) in Q30 ∈ [2^30, 2^30.001]: 1 + u/2 − u²/8 (u² in Q30 below 2^10.4).
+    let g = (1i64 << 30) + (u >> 1) - (m(u as i32, u as i32) >> 3);
+    // f = (1/K₆)·g in Q32: a u32 × u32 product below 2^61.3, then below 2^31.3 (u32).
+    let f = (mul_u32(INV_GAIN6_Q32, g as u32) + (1 << 29)) >> 30;
+    let p = mul_u32((xs >> 3) as u32, f as u32);
+    let s = 29 + up;
+    (angle, ((p >> (s - 1)) + 1) as i64 >> 1)
 }
 
 /// π in Q30 rad (rounded).
@@ -221,23 +286,78 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_pair_is_two_atan2s() {
-        let mut v = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
+    /// Edge cases and 400 000 pseudo-random (y, x) of every magnitude (xorshift).
+    fn short_cases(mut v: u64) -> Vec<(i32, i32)> {
+        let mut cases = vec![(0, 0), (0, 5), (5, 0), (-5, 0), (0, -5), (1, 1), (-1, -1)];
+        cases.extend([
+            (3, 4),
+            (i32::MAX, i32::MIN),
+            (i32::MIN, i32::MIN),
+            (i32::MIN, 0),
+            (0, i32::MIN),
+            (i32::MAX, i32::MAX),
+            (7, i32::MAX),
+            (-1, i32::MIN),
+            (1, i32::MIN),
+        ]);
+        for _ in 0..200_000 {
             v ^= v << 13;
             v ^= v >> 7;
             v ^= v << 17;
+            let (a, b) = ((v >> 32) as i32, v as i32);
             let k = (v % 31) as u32;
-            ((v >> 32) as i32 >> k, v as i32 >> (30 - k.min(30)))
-        };
-        for k in 0..20_000 {
-            let ((ya, xa), (yb, xb)) = (next(), next());
-            // Zero vectors on either side now and then (the fallback).
-            let (ya, xa) = if k % 97 == 0 { (0, 0) } else { (ya, xa) };
-            let want = (atan2_q30_plain(ya, xa), atan2_q30_plain(yb, xb));
-            assert_eq!(atan2_q30_pair(ya, xa, yb, xb), want, "{ya} {xa} {yb} {xb}");
+            cases.push((a >> k, b >> (30 - k.min(30))));
+            cases.push((a >> k, b >> k));
         }
+        cases
+    }
+
+    #[test]
+    fn the_short_atan2_is_within_a_few_units_of_f64_and_of_cordic() {
+        let s = (1u64 << 30) as f64;
+        let cases = short_cases(0x2545_f491_4f6c_dd1d);
+        let (mut worst, mut worst_cordic) = (0f64, 0i64);
+        for (y, x) in cases {
+            let got = atan2_q30_short(y, x);
+            let want = (y as f64).atan2(x as f64);
+            // ±π are the same angle: compare on the circle.
+            let mut d = got as f64 / s - want;
+            if d > core::f64::consts::PI {
+                d -= 2.0 * core::f64::consts::PI;
+            } else if d < -core::f64::consts::PI {
+                d += 2.0 * core::f64::consts::PI;
+            }
+            worst = worst.max(d.abs());
+            worst_cordic = worst_cordic.max((got - atan2_q30(y, x)).abs());
+            assert!((-PI_Q30 + 1..=PI_Q30).contains(&got), "atan2({y}, {x})");
+        }
+        assert!(worst * s < 4.0, "worst {} units", worst * s);
+        assert!(
+            worst_cordic <= 6,
+            "worst against CORDIC {worst_cordic} units"
+        );
+        assert_eq!(atan2_q30_short(0, 0), 0);
+        assert_eq!(atan2_q30_short(0, 5), 0);
+    }
+
+    #[test]
+    fn the_norm_is_the_length_to_its_rounding() {
+        let cases = short_cases(0x6a09_e667_f3bc_c909);
+        for (y, x) in cases {
+            let (angle, norm) = atan2_norm_q30(y, x);
+            assert_eq!(angle, atan2_q30_short(y, x));
+            if (y, x) == (0, 0) {
+                assert_eq!(norm, 0);
+                continue;
+            }
+            let want = (y as f64).hypot(x as f64);
+            let err = (norm as f64 - want).abs();
+            assert!(
+                err <= 0.5 + want * 2f64.powi(-28),
+                "|({x}, {y})|: {norm} vs {want}"
+            );
+        }
+        assert_eq!(atan2_norm_q30(0, 0), (0, 0));
     }
 
     #[test]

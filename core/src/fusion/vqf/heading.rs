@@ -9,7 +9,7 @@
 //! stays consistent for `new_time` of rotation becomes the new reference.
 
 use crate::math::q::sat32;
-use crate::math::trig::{atan2_q30_pair, PI_Q30};
+use crate::math::trig::{atan2_norm_q30, PI_Q30};
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
 use super::butterworth::round_i128;
@@ -125,15 +125,18 @@ impl Heading {
 
     /// Takes one reading with the (inclination-corrected) 6D orientation `q6`.
     pub fn update(&mut self, q6: Quat, m: Vec3<Gauss>, gyro: Vec3<Rate>, c: &HeadingCoeffs) {
-        let mb = m.to_bits().map(|v| v as i64);
-        let norm = ((mb[0] * mb[0]) as u64 + (mb[1] * mb[1]) as u64 + (mb[2] * mb[2]) as u64)
-            .isqrt() as i64;
-        if norm == 0 {
+        if m.to_bits() == [0; 3] {
             return;
         }
-        let me = q6.rotate(m).to_bits().map(|v| v as i64);
-        let h = ((me[0] * me[0]) as u64 + (me[1] * me[1]) as u64).isqrt() as i64;
-        let (dip, target) = atan2_q30_pair(sat32(me[2]), sat32(h), sat32(me[0]), sat32(me[1]));
+        // The heading angle and the horizontal length h = |m_E,xy| from one short
+        // CORDIC, then the dip and the length |m_E| = |m| (a rotation keeps it, to its
+        // rounding) from a second one of (h, m_E,z): no square root. h ≤ √2·2³¹ (i32
+        // components) is saturated to i32, which only a horizontal field beyond Gauss'
+        // 2048 µT reaches; the norm is then below √2·2³¹ < 2³² (Q20; with GUARD below
+        // 2⁵²).
+        let me = q6.rotate(m).to_bits();
+        let (target, h) = atan2_norm_q30(me[0], me[1]);
+        let (dip, norm) = atan2_norm_q30(me[2], sat32(h));
         let now = [norm << GUARD, dip << GUARD];
         let cur = match self.cur {
             None => {
