@@ -77,7 +77,7 @@ fn recip_q30_in_range(t: u32) -> u64 {
 /// [`mul_q30`] there (its fast path, where nothing saturates), without the checks. On a
 /// 64-bit host one 128-bit product; elsewhere the split form of [`mul_q30`].
 #[inline(always)]
-fn mul_q30_in_range(a: i64, h: i32) -> i64 {
+pub(crate) fn mul_q30_in_range(a: i64, h: i32) -> i64 {
     #[cfg(target_pointer_width = "64")]
     {
         ((a as i128 * h as i128 + (1 << 29)) >> 30) as i64

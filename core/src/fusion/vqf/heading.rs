@@ -12,6 +12,7 @@ use crate::math::q::sat32;
 use crate::math::trig::{atan2_norm_q30, PI_Q30};
 use crate::math::{Gauss, Quat, Rate, Vec3};
 
+use super::bias::mul_q30_in_range;
 use super::butterworth::round_i128;
 
 /// Guard bits of the low-passed norm (Q20 → Q40) and dip (Q30 → Q50).
@@ -80,12 +81,15 @@ fn wrap(a: i64) -> i64 {
     }
 }
 
-/// round(d · k / 2³⁰) of an i128 difference and a Q30 gain 0 ≤ k ≤ 2³⁰ (saturated): in
-/// i64 when |d| < 2³² (the product is below 2⁶²: every low-pass step of a sane state),
-/// the i128 form for anything larger — the same value either way.
+/// round(d · k / 2³⁰) of an i128 difference and a Q30 gain 0 ≤ k ≤ 2³⁰ (saturated).
+/// For |d| < 2⁶¹ the product is below 2⁹¹ and the result below 2⁶¹: nothing saturates,
+/// and `mul_q30_in_range` gives ⌊(d·k + 2²⁹)/2³⁰⌋ without the i128 checks (one 128-bit
+/// product on a 64-bit host, 32 × 32-bit ones elsewhere). Every difference of the
+/// low-passed norm (Q40, below 2⁵²) and dip (Q50, below 2⁵²) is there; the i128 form
+/// only for anything larger — the same value either way.
 fn mul_gain(d: i128, k: i64) -> i64 {
-    if d.unsigned_abs() < 1 << 32 && (0..=1 << 30).contains(&k) {
-        (d as i64 * k + (1 << 29)) >> 30
+    if d.unsigned_abs() < 1 << 61 && (0..=1 << 30).contains(&k) {
+        mul_q30_in_range(d as i64, k as i32)
     } else {
         round_i128(d * k as i128, 30)
     }
@@ -97,7 +101,7 @@ fn lp(x: i64, t: i64, k: i64) -> i64 {
 }
 
 fn close(a: [i64; 2], b: [i64; 2], c: &HeadingCoeffs) -> bool {
-    let tn = round_i128(b[0] as i128 * c.th_norm as i128, 30);
+    let tn = mul_gain(b[0] as i128, c.th_norm);
     (a[0] - b[0]).abs() < tn && (a[1] - b[1]).abs() < c.th_dip << GUARD
 }
 
