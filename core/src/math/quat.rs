@@ -173,6 +173,10 @@ impl Quat {
     ///
     /// Uses v' = v + w t + u × t with t = 2 u × v (u the vector part): 15 products
     /// instead of the 24 of the two Hamilton products.
+    ///
+    /// Inline on a 64-bit host (callgrind, VQF per 6D update: −45 instructions); a call
+    /// on a Cortex-M, where every inlined copy would cost flash.
+    #[cfg_attr(target_pointer_width = "64", inline(always))]
     pub fn rotate<F: LeEqU32>(self, v: Vec3<FixedI32<F>>) -> Vec3<FixedI32<F>> {
         let u = [self.x, self.y, self.z];
         let w = self.w;
@@ -354,7 +358,10 @@ impl Quat {
     ///
     /// `None` (nothing changed) when θ > 2⁻⁵ rad (62 rad/s at 1 kHz) or
     /// ||q|² − 1| ≥ 2⁻¹⁶: the caller takes the general [`Quat::exp_q58`] path.
-    #[inline]
+    ///
+    /// Inline on a 64-bit host (callgrind, VQF per 6D update: −19 instructions).
+    #[cfg_attr(target_pointer_width = "64", inline(always))]
+    #[cfg_attr(not(target_pointer_width = "64"), inline)]
     pub fn step_q58(
         self,
         delta: [i64; 3],
@@ -428,8 +435,32 @@ impl Quat {
     /// log(q): the half-angle vector δ (rad, Q30) with exp(δ) = ±q, taken on the
     /// hemisphere w ≥ 0 so that |δ| ≤ π/2 (the shortest rotation).
     pub fn log(self) -> Vec3<Q30> {
+        self.log_with::<false>()
+    }
+
+    /// [`Quat::log`] of a rotation about a horizontal axis (z = 0, as
+    /// [`Quat::renormalize_raw_horizontal`] makes it): bit for bit `log` there. On a
+    /// 64-bit host inline, with the products of z (zero) left out (callgrind, VQF per 6D
+    /// update: −31 instructions); on a Cortex-M the call of `log`, which keeps one copy
+    /// of its code in flash.
+    #[inline(always)]
+    pub fn log_horizontal(self) -> Vec3<Q30> {
+        #[cfg(target_pointer_width = "64")]
+        {
+            self.log_with::<true>()
+        }
+        #[cfg(not(target_pointer_width = "64"))]
+        {
+            self.log()
+        }
+    }
+
+    /// [`Quat::log`]; with `HORIZONTAL` z is taken as 0.
+    #[inline(always)]
+    fn log_with<const HORIZONTAL: bool>(self) -> Vec3<Q30> {
         let q = if self.w < 0 { self.neg() } else { self };
-        let v = [q.x as i64, q.y as i64, q.z as i64];
+        let z = if HORIZONTAL { 0 } else { q.z as i64 };
+        let v = [q.x as i64, q.y as i64, z];
         let s2 = theta2_q30(v); // sin²(θ) in Q30 (θ the half angle)
                                 // Every product below is of factors under 2^32 (s² ≤ 4·2^30, the ratio θ/|v| ≤
                                 // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
@@ -622,6 +653,30 @@ mod tests {
         let d: f64 = (0..4).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
         let e: f64 = (0..4).map(|i| (a[i] + b[i]).abs()).fold(0.0, f64::max);
         d.min(e) < tol
+    }
+
+    #[test]
+    fn the_horizontal_log_is_the_log() {
+        let mut v = 0x9e37_79b9_7f4a_7c15u64;
+        for k in 0..20_000 {
+            v ^= v << 13;
+            v ^= v >> 7;
+            v ^= v << 17;
+            // Shortest arcs of every size, both hemispheres, and the half turn.
+            let s = (v % 31) as u32;
+            let raw = [
+                (v >> 34) as i64,
+                (v as i32 >> s) as i64,
+                ((v >> 16) as i32 >> s) as i64,
+            ];
+            let q = if k == 0 {
+                Quat::HALF_TURN_X
+            } else {
+                Quat::renormalize_raw_horizontal(raw)
+            };
+            let q = if k % 2 == 1 { q.neg() } else { q };
+            assert_eq!(q.log_horizontal(), q.log(), "{q:?}");
+        }
     }
 
     #[test]

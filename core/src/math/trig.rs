@@ -229,6 +229,9 @@ pub fn atan2_q30_short(y: i32, x: i32) -> i64 {
 /// u = q² < 2^−9.8. The factor f = (1/K₆)·√(1 + u) is Q32 below 2^31.3; x/8 < 2^31.3
 /// (x < 2^34.3, and x ≥ 2³² loses at most 2⁻²⁹ of it), so (x/8)·f is one u32 × u32
 /// product below 2^62.6, and the length its rounding shift by 29 + up ∈ [30, 61].
+///
+/// Inline on a 64-bit host (callgrind, VQF per 9D update: −25 instructions).
+#[cfg_attr(target_pointer_width = "64", inline(always))]
 pub fn atan2_norm_q30(y: i32, x: i32) -> (i64, i64) {
     let Some((angle, xs, q, up)) = short_steps(y, x) else {
         return (0, 0);

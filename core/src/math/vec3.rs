@@ -195,6 +195,8 @@ impl Vec3<Q30> {
 }
 
 /// Normalises a vector of raw i64 components (any common scale) to a Q30 unit vector.
+/// Inline on a 64-bit host (callgrind, VQF per 6D update: −23 instructions).
+#[cfg_attr(target_pointer_width = "64", inline(always))]
 pub(crate) fn normalize_raw(v: [i64; 3]) -> Option<[i32; 3]> {
     let m = v[0]
         .unsigned_abs()

@@ -473,7 +473,8 @@ impl VqfState {
         let qc = shortest_arc_to_up(n);
         self.q_a = qc.mul(self.q_a);
         // ω_c = 2·log(q_c)/dt: Q30 half angle × Q32 (1/s) = Q62 → ×2 → Q45.
-        let th = qc.log().to_bits();
+        // q_c is about a horizontal axis (z = 0): the log without z's products.
+        let th = qc.log_horizontal().to_bits();
         // q₆ without the product's renormalisation: its norm is 1 to the product's
         // rounding, and the next integration step (`Quat::step_q58`) renormalises it (its
         // Newton term −(|q|² − 1)/2).
