@@ -4,6 +4,10 @@
 //! angles atan(2⁻ⁱ), using only shifts and adds: no multiplier, no table beyond the 31
 //! angles, and a fixed cost — the right tool for a Cortex-M0 that has no FPU and a
 //! one-cycle multiplier at best.
+//!
+//! [`atan2_q30_short`] (VQF's heading) stops after six steps and takes the small rest of
+//! the angle from one division and a three-term series, to the same few units;
+//! [`atan2_norm_q30`] also returns the vector's length from the same steps.
 
 use super::q::shr_round;
 use super::wide::{mul_i32, mul_u32};
