@@ -19,7 +19,7 @@
 //!
 //! After level L every level-(L − 1) node is known (solved, or on an accepted cubic), so
 //! the finer checks always have their five nodes. A row too short for five level-2 nodes
-//! starts at level 1 or 0 ([`lattice`]).
+//! starts at level 1 or 0 (`Lattice::of`).
 //!
 //! The cubic through uniform nodes u_a (interior segment [0, 1]: u = −1, 0, 1, 2; the
 //! row's first segment 0 … 3; its last −2 … 1) at t = m/N is Σ_a ℓ_a(t) v_a, and
@@ -150,8 +150,8 @@ const fn level_fd(level: usize) -> [[[i32; 4]; 4]; 3] {
     ]
 }
 
-/// The cubics' forward-difference weights ×2N³ per level and stencil ([`FIRST`],
-/// [`MID`], [`LAST`]): `FD[L][s][k][a]` multiplies node a's difference d_a in Δᵏ.
+/// The cubics' forward-difference weights ×2N³ per level and stencil (`FIRST`: the
+/// row's first segment, `MID`: an interior one, `LAST`: the row's last): `FD[L][s][k][a]` multiplies node a's difference d_a in Δᵏ.
 pub const FD: [[[[i32; 4]; 4]; 3]; LEVELS] = [level_fd(0), level_fd(1), level_fd(2)];
 
 /// One solved point: its source and whether it may serve as a node of a cubic, with its

@@ -267,7 +267,7 @@ impl Coef {
 /// [`super::butterworth::Butterworth`]: b₀ = K²/(1 + √2K + K²) and
 /// α = a₁ + 2 = (4K² + 2√2K)/(1 + √2K + K²) with K = tan(ω₀ dt/2), both quantised to
 /// 31-bit [`Coef`]s. A cut-off near or above Nyquist (ω₀ dt/2 ∉ (0, 1.5)) falls back to
-/// b₀ = 1/4, α = 2: y[n] = (x[n] + 2x[n−1] + x[n−2])/4, the biquad's zeros without its
+/// b₀ = 1/4, α = 2: `y[n] = (x[n] + 2x[n−1] + x[n−2])/4`, the biquad's zeros without its
 /// poles (the exact limit b₀ = 1, α = 4 has a pole on z = −1 that rings on any rounding).
 pub fn butterworth(tau: f64, dt: f64) -> (Coef, Coef) {
     let half = SQRT2 / tau * dt / 2.0;
