@@ -102,6 +102,15 @@ pub const fn mul_q30(a: i32, b: i32) -> i32 {
     sat32(mul_raw(a, b, 30))
 }
 
+/// `a · b` of two Q30 raw values, Q30, rounded to nearest (ties up) and not saturated:
+/// the exact product ([`mul_i32`], |a·b| ≤ 2⁶²) by [`shr_round`], so |result| ≤ 2³². For
+/// products whose range the caller knows (one 32 × 32-bit multiply on a Cortex-M4, four
+/// MULS on the M0, no saturation test).
+#[inline(always)]
+pub const fn mul_q30_round(a: i32, b: i32) -> i64 {
+    shr_round(mul_i32(a, b), 30)
+}
+
 /// Converts a finite f64 to raw bits with `frac` fraction bits, rounding to nearest and
 /// saturating at the i32 bounds; NaN maps to 0. For configuration, not the sample path.
 pub fn f64_to_raw(x: f64, frac: u32) -> i32 {

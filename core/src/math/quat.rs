@@ -11,7 +11,7 @@ use fixed::types::extra::LeEqU32;
 use fixed::FixedI32;
 
 use super::mat3::Mat3;
-use super::q::{round_shift, sat32, sat32_all, shr_round, ONE_Q30, Q30};
+use super::q::{mul_q30_round, round_shift, sat32, sat32_all, shr_round, ONE_Q30, Q30};
 use super::trig::atan2_q30;
 use super::vec3::Vec3;
 use super::wide::{mul_i32, mul_u32};
@@ -461,19 +461,21 @@ impl Quat {
         let q = if self.w < 0 { self.neg() } else { self };
         let z = if HORIZONTAL { 0 } else { q.z as i64 };
         let v = [q.x as i64, q.y as i64, z];
-        let s2 = theta2_q30(v); // sin²(θ) in Q30 (θ the half angle)
-                                // Every product below is of factors under 2^32 (s² ≤ 4·2^30, the ratio θ/|v| ≤
-                                // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
-                                // `shr_round` is `round_shift` without its saturating add.
-        let m = |a: i64, b: i64| shr_round(a * b, 30);
-        // The same products where both factors fit i32 (32 × 32 bits: one instruction on a
+        // sin²(θ) in Q30 (θ the half angle).
+        let s2 = theta2_q30(v);
+        // Every product below is of factors under 2^32 (s² ≤ 4·2^30, the ratio θ/|v| ≤
+        // π/2 in Q30, components below 2^31): far from i64::MAX, where the exact
+        // `shr_round` is `round_shift` without its saturating add. Where both factors fit
+        // i32, `mul_q30_round` is the same product in 32 × 32 bits (one instruction on a
         // Cortex-M4, four MULS on the M0 instead of `__aeabi_lmul`).
-        let m32 = |a: i32, b: i32| shr_round(mul_i32(a, b), 30);
+        let m = |a: i64, b: i64| shr_round(a * b, 30);
         let ratio = if s2 < SMALL_T {
             // asin(s)/s = 1 + s²/6 + 3 s⁴/40 + …, next term < 2⁻⁴³. s² < 2^16 here, INV6
             // and THREE_40 below 2^28, s⁴ below 2^2 (Q30): every factor fits i32.
             let t = s2 as i32;
-            ONE_Q30 + m32(t, INV6 as i32) + m32(m32(t, t) as i32, THREE_40 as i32)
+            ONE_Q30
+                + mul_q30_round(t, INV6 as i32)
+                + mul_q30_round(mul_q30_round(t, t) as i32, THREE_40 as i32)
         } else {
             // |v| = √(s²) (Q30 from the Q60 sum); θ = atan2(|v|, w); ratio θ/|v|.
             let s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
@@ -489,7 +491,7 @@ impl Quat {
         // ratio ≤ π/2 in Q30 for a unit quaternion (θ/sin θ on [0, π/2]): the i32 product;
         // the i64 one only for a ratio beyond i32 (the same values either way).
         let r = if ratio == ratio as i32 as i64 {
-            v.map(|c| m32(c as i32, ratio as i32))
+            v.map(|c| mul_q30_round(c as i32, ratio as i32))
         } else {
             v.map(|c| m(c, ratio))
         };

@@ -9,8 +9,8 @@
 //! the angle from one division and a three-term series, to the same few units;
 //! [`atan2_norm_q30`] also returns the vector's length from the same steps.
 
-use super::q::shr_round;
-use super::wide::{mul_i32, mul_u32};
+use super::q::mul_q30_round;
+use super::wide::mul_u32;
 
 /// atan(2⁻ⁱ) in Q30 rad, i = 0…31.
 const ATAN_TABLE: [i64; 32] = [
@@ -97,26 +97,29 @@ pub fn atan2_q30(y: i32, x: i32) -> i64 {
 
 /// [`atan2_q30`] by the textbook CORDIC loop, one branch on the sign of y per step.
 pub fn atan2_q30_plain(y: i32, x: i32) -> i64 {
-    let Some((mut xs, mut ys, base, _)) = cordic_start(y, x) else {
+    let Some((xs, ys, base, _)) = cordic_start(y, x) else {
         return 0;
     };
-    let mut z: i64 = 0;
+    let mut s = (xs, ys, 0i64);
     let mut i = 0;
     while i < 32 {
-        let (dx, dy) = (ys >> i, xs >> i);
-        if ys > 0 {
-            xs += dx;
-            ys -= dy;
-            z += ATAN_TABLE[i];
-        } else {
-            xs -= dx;
-            ys += dy;
-            z -= ATAN_TABLE[i];
-        }
+        cordic_step_branching(&mut s, i);
         i += 1;
     }
     // The table's rounding can carry the sum a few units past ±π: clamp to (−π, π].
-    (base + z).clamp(-PI_Q30 + 1, PI_Q30)
+    (base + s.2).clamp(-PI_Q30 + 1, PI_Q30)
+}
+
+/// One textbook CORDIC step i on (x, y, z): rotate by ∓atan(2⁻ⁱ) towards y = 0, one
+/// branch on the sign of y — [`atan2_q30_plain`]'s loop body.
+#[inline(always)]
+fn cordic_step_branching(s: &mut (i64, i64, i64), i: usize) {
+    let (dx, dy) = (s.1 >> i, s.0 >> i);
+    if s.1 > 0 {
+        *s = (s.0 + dx, s.1 - dy, s.2 + ATAN_TABLE[i]);
+    } else {
+        *s = (s.0 - dx, s.1 + dy, s.2 - ATAN_TABLE[i]);
+    }
 }
 
 /// [`atan2_q30_plain`] bit for bit, with CORDIC steps that do not branch.
@@ -169,7 +172,7 @@ const INV5_Q30: i64 = 214_748_365;
 const INV_GAIN6_Q32: u32 = 2_608_555_990;
 
 /// The six steps and the division of [`atan2_q30_short`]: (the angle, x after the steps,
-/// q = tan φ in Q30, the start's shift), `None` for (0, 0). See there for the ranges.
+/// u = tan² φ in Q30, the start's shift), `None` for (0, 0). See there for the ranges.
 #[inline(always)]
 fn short_steps(y: i32, x: i32) -> Option<(i64, i64, i32, u32)> {
     let (xs, ys, base, up) = cordic_start(y, x)?;
@@ -179,26 +182,20 @@ fn short_steps(y: i32, x: i32) -> Option<(i64, i64, i32, u32)> {
         #[cfg(target_pointer_width = "64")]
         cordic_step(&mut s, i);
         #[cfg(not(target_pointer_width = "64"))]
-        {
-            let (dx, dy) = (s.1 >> i, s.0 >> i);
-            if s.1 > 0 {
-                s = (s.0 + dx, s.1 - dy, s.2 + ATAN_TABLE[i]);
-            } else {
-                s = (s.0 - dx, s.1 + dy, s.2 - ATAN_TABLE[i]);
-            }
-        }
+        cordic_step_branching(&mut s, i);
         i += 1;
     }
     // q = tan φ, Q30, truncated towards zero (|q| < 2^25.1). x > 2³²: the `max` changes
     // nothing and shows the compiler a divisor ≥ 1 (no zero or overflow path, no panic).
     let q = ((s.1 << 30) / s.0.max(1)) as i32;
-    let m = |a: i32, b: i32| shr_round(mul_i32(a, b), 30) as i32;
+    // Every product is of Q30 factors whose result fits i32 (the ranges below).
+    let m = |a: i32, b: i32| mul_q30_round(a, b) as i32;
     let u = m(q, q);
     // atan q = q − q·u·(1/3 − u/5): c < 2^28.5, t = u·c < 2^18.7, q·t < 2^43.8.
     let c = INV3_Q30 as i32 - m(u, INV5_Q30 as i32);
     let t = m(u, c);
     let phi = q as i64 - m(q, t) as i64;
-    Some(((base + s.2 + phi).clamp(-PI_Q30 + 1, PI_Q30), s.0, q, up))
+    Some(((base + s.2 + phi).clamp(-PI_Q30 + 1, PI_Q30), s.0, u, up))
 }
 
 /// atan2(y, x) as Q30 rad in (−π, π] like [`atan2_q30`], to a few units of 2⁻³⁰ rad
@@ -237,13 +234,12 @@ pub fn atan2_q30_short(y: i32, x: i32) -> i64 {
 /// Inline on a 64-bit host (callgrind, VQF per 9D update: −25 instructions).
 #[cfg_attr(target_pointer_width = "64", inline(always))]
 pub fn atan2_norm_q30(y: i32, x: i32) -> (i64, i64) {
-    let Some((angle, xs, q, up)) = short_steps(y, x) else {
+    // u = q² (Q30, < 2^20.2) from the steps' series.
+    let Some((angle, xs, u, up)) = short_steps(y, x) else {
         return (0, 0);
     };
-    let m = |a: i32, b: i32| shr_round(mul_i32(a, b), 30);
-    let u = m(q, q); // Q30, < 2^20.2
-                     // g = √(1 + u) in Q30 ∈ [2^30, 2^30.001]: 1 + u/2 − u²/8 (u² in Q30 below 2^10.4).
-    let g = (1i64 << 30) + (u >> 1) - (m(u as i32, u as i32) >> 3);
+    // g = √(1 + u) in Q30 ∈ [2^30, 2^30.001]: 1 + u/2 − u²/8 (u² in Q30 below 2^10.4).
+    let g = (1i64 << 30) + (u as i64 >> 1) - (mul_q30_round(u, u) >> 3);
     // f = (1/K₆)·g in Q32: a u32 × u32 product below 2^61.3, then below 2^31.3 (u32).
     let f = (mul_u32(INV_GAIN6_Q32, g as u32) + (1 << 29)) >> 30;
     let p = mul_u32((xs >> 3) as u32, f as u32);
