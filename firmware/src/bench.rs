@@ -27,7 +27,8 @@ use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
 use gyrowarp_core::time::{Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use gyrowarp_core::warp::{
-    fast, mesh, sparse, FrameWarp, Knots, MeshFit, MeshGrid, StripTable, Vertex, DEFAULT_KNOTS,
+    fast, mesh, sparse, FrameWarp, Knots, MeshFit, MeshGrid, OrientationSource, StripTable, Vertex,
+    DEFAULT_KNOTS,
 };
 
 use crate::synthetic::{ConingParams, ConingStream};
@@ -95,8 +96,9 @@ pub const STRIPS: Region = region(17, "strips_32", "frame");
 pub const STRIPS_EXACT: Region = region(24, "strips_32_exact", "frame");
 /// The 16-px mesh on the knots ([`fast::build_on_knots`], `MeshFit::Fast`).
 pub const MESH_FAST: Region = region(23, "mesh_16px_fast", "frame");
-/// The 16-px mesh on the knots, every 4th point of a row solved and cubics between
-/// ([`sparse::build_on_knots`], `MeshFit::Sparse`): the on-target default.
+/// The 16-px mesh on the knots, every 16th point of a row solved, refined to every 8th
+/// and 4th where the check fails, cubics between ([`sparse::build_on_knots`],
+/// `MeshFit::Sparse`): the on-target default.
 pub const MESH_SPARSE: Region = region(25, "mesh_16px_sparse", "frame");
 /// [`KNOTS`], [`STRIPS`] and [`MESH_SPARSE`] at a moderate rotation
 /// ([`FrameBench::moderate_rate`], what a hovering drone sees), same frame geometry: the
@@ -399,16 +401,9 @@ pub fn run_frames<const N: usize>(
             out.virtual_sum += c as i64;
         }
         let warp = FrameWarp::new(camera, t_frame, qv, timeline);
-        let Ok(knots) = measure(KNOTS, || Knots::<DEFAULT_KNOTS>::new(black_box(&warp))) else {
-            out.errors += 1;
+        let Some(knots) = knots_and_strips([KNOTS, STRIPS], &warp, &mut out) else {
             continue;
         };
-        match measure(STRIPS, || {
-            StripTable::<32>::build_on_knots(black_box(&warp), black_box(&knots))
-        }) {
-            Ok(s) => out.strips_sum = out.strips_sum.wrapping_add(strips_checksum(&s)),
-            Err(_) => out.errors += 1,
-        }
         let exact_strips = measure(STRIPS_EXACT, || StripTable::<32>::build(black_box(&warp)));
         out.errors += u32::from(exact_strips.is_err());
         let exact = measure(MESH_EXACT, || {
@@ -439,11 +434,7 @@ pub fn run_frames<const N: usize>(
         });
         out.errors += u32::from(fast.is_err());
         out.fast_sum += sum(vertices);
-        let sparse = measure(MESH_SPARSE, || {
-            sparse::build_on_knots(black_box(&knots), grid, vertices, stride, scratch)
-        });
-        out.errors += u32::from(sparse.is_err());
-        out.sparse_sum += sum(vertices);
+        sparse_mesh(MESH_SPARSE, &knots, grid, vertices, scratch, &mut out);
     }
     out
 }
@@ -474,26 +465,52 @@ pub fn run_moderate_frames<const N: usize>(
             .update(camera, t_frame, timeline)
             .map_or(Quat::IDENTITY, |o| o.orientation);
         let warp = FrameWarp::new(camera, t_frame, qv, timeline);
-        let Ok(knots) = measure(knots_region, || {
-            Knots::<DEFAULT_KNOTS>::new(black_box(&warp))
-        }) else {
-            out.errors += 1;
+        let Some(knots) = knots_and_strips([knots_region, strips_region], &warp, &mut out) else {
             continue;
         };
-        match measure(strips_region, || {
-            StripTable::<32>::build_on_knots(black_box(&warp), black_box(&knots))
-        }) {
-            Ok(s) => out.strips_sum = out.strips_sum.wrapping_add(strips_checksum(&s)),
-            Err(_) => out.errors += 1,
-        }
-        let stride = grid.cols as usize;
-        let sparse = measure(mesh_region, || {
-            sparse::build_on_knots(black_box(&knots), grid, vertices, stride, scratch)
-        });
-        out.errors += u32::from(sparse.is_err());
-        out.sparse_sum += mesh_checksum(grid, vertices);
+        sparse_mesh(mesh_region, &knots, grid, vertices, scratch, &mut out);
     }
     out
+}
+
+/// The knots of `warp` and 32 strips on them, measured in `regions` (knots, strips): the
+/// strips' checksum and any error into `out`. `None` (an error) when the knots fail.
+fn knots_and_strips<'a, O: OrientationSource + ?Sized>(
+    [knots_region, strips_region]: [Region; 2],
+    warp: &FrameWarp<'a, O>,
+    out: &mut FrameOutcome,
+) -> Option<Knots<'a, DEFAULT_KNOTS>> {
+    let Ok(knots) = measure(knots_region, || {
+        Knots::<DEFAULT_KNOTS>::new(black_box(warp))
+    }) else {
+        out.errors += 1;
+        return None;
+    };
+    match measure(strips_region, || {
+        StripTable::<32>::build_on_knots(black_box(warp), black_box(&knots))
+    }) {
+        Ok(s) => out.strips_sum = out.strips_sum.wrapping_add(strips_checksum(&s)),
+        Err(_) => out.errors += 1,
+    }
+    Some(knots)
+}
+
+/// The sparse 16-px mesh on `knots`, measured in `region`: its checksum and any error
+/// into `out`.
+fn sparse_mesh(
+    region: Region,
+    knots: &Knots<'_, DEFAULT_KNOTS>,
+    grid: MeshGrid,
+    vertices: &mut [Vertex],
+    scratch: &mut [[i32; 2]],
+    out: &mut FrameOutcome,
+) {
+    let stride = grid.cols as usize;
+    let sparse = measure(region, || {
+        sparse::build_on_knots(black_box(knots), grid, vertices, stride, scratch)
+    });
+    out.errors += u32::from(sparse.is_err());
+    out.sparse_sum += mesh_checksum(grid, vertices);
 }
 
 /// The sum of the strip homographies' raw entries.
