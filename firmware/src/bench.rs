@@ -22,7 +22,7 @@ use core::sync::atomic::{compiler_fence, AtomicU8, Ordering};
 use gyrowarp_core::camera::{Camera, CameraConfig, CameraError};
 use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter};
 use gyrowarp_core::imu::{Calibration, ImuSample, RawSample};
-use gyrowarp_core::math::{Quat, Vec3, Q30};
+use gyrowarp_core::math::{Gauss, Quat, Vec3, Q30};
 use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
 use gyrowarp_core::time::{Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
@@ -31,7 +31,7 @@ use gyrowarp_core::warp::{
     DEFAULT_KNOTS,
 };
 
-use crate::synthetic::{ConingParams, ConingStream};
+use crate::synthetic::{ConingParams, ConingSample, ConingStream};
 
 /// The marker array whose address the plugin watches (bench.sh reads it from the ELF's
 /// symbol table: `gyrowarp_firmware::bench::MARKS`).
@@ -87,6 +87,12 @@ pub const AHRS_MAHONY: Region = region(10, "ahrs_mahony_f32", "update");
 /// which has no rest detector (the headline [`FILTER_MOTION`] row is the default
 /// configuration, rest detection on).
 pub const MAHONY_NO_REST: Region = region(12, "mahony_norest", "update");
+/// VQF with a magnetometer reading at every sample (9D: the heading correction with its
+/// disturbance rejection on top of [`VQF`]'s 6D update), in motion: a uniform field of
+/// 25 µT north and 43 µT down, read in camera axes ([`ConingSample::mag_ut`](crate::synthetic::ConingSample::mag_ut)).
+pub const VQF_9D: Region = region(13, "vqf_9d", "update");
+/// The synthetic field of [`VQF_9D`], µT: horizontal (north) and vertical (up).
+pub const FIELD_UT: (i16, i16) = (25, -43);
 /// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
 /// lookups), shared by the strips and the fast mesh.
 pub const KNOTS: Region = region(22, "knots", "frame");
@@ -119,7 +125,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 25] = [
+pub const REGIONS: [Region; 26] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -133,6 +139,7 @@ pub const REGIONS: [Region; 25] = [
     AHRS_MADGWICK,
     AHRS_MAHONY,
     MAHONY_NO_REST,
+    VQF_9D,
     SMOOTHER,
     KNOTS,
     STRIPS,
@@ -221,27 +228,35 @@ pub struct FilterOutcome {
     pub rejected: u32,
 }
 
+/// The scenario's samples: (index, the stream's sample, its raw sample with the timer
+/// extended to an [`Instant`]).
+fn raw_samples(cfg: FilterBench) -> impl Iterator<Item = (u32, ConingSample, RawSample)> {
+    let p = cfg.stream;
+    let mut clock = TimerExtender32::new();
+    ConingStream::new(p)
+        .zip(0..cfg.samples())
+        .map(move |(s, k)| {
+            let raw = RawSample {
+                t: clock.extend(s.timer_us),
+                gyro: s.gyro,
+                accel: s.accel,
+                gyro_range: p.gyro_range,
+                accel_range: p.accel_range,
+            };
+            (k, s, raw)
+        })
+}
+
 /// Runs the core filters over the scenario; `peer` is called for every sample with the
 /// calibrated sample and the measured region set of this sample (or None), so the
 /// binary can run the `ahrs` filters on the same samples.
 pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> FilterOutcome {
-    let mut stream = ConingStream::new(cfg.stream);
-    let mut clock = TimerExtender32::new();
     let calibration = Calibration::IDENTITY;
     let mut filters = FilterKind::ALL.map(|k| AnyFilter::new(k, true));
     let mut no_rest = AnyFilter::new(FilterKind::Mahony, false);
     let mut rejected = 0u32;
-    let p = cfg.stream;
-    for k in 0..cfg.samples() {
-        let Some(s) = stream.next() else { break };
+    for (k, _, raw) in raw_samples(cfg) {
         let phase = cfg.phase(k);
-        let raw = RawSample {
-            t: clock.extend(s.timer_us),
-            gyro: s.gyro,
-            accel: s.accel,
-            gyro_range: p.gyro_range,
-            accel_range: p.accel_range,
-        };
         let imu = if phase.is_some() {
             measure(SAMPLE_PATH, || calibration.apply(&black_box(&raw).scaled()))
         } else {
@@ -267,6 +282,40 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
     FilterOutcome {
         q: core::array::from_fn(|i| filters[i].orientation()),
         q_mahony_no_rest: no_rest.orientation(),
+        rejected,
+    }
+}
+
+/// What [`run_vqf_9d`] leaves behind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Vqf9dOutcome {
+    /// Final orientation of the 9D VQF.
+    pub q: Quat,
+    /// Rejected samples (should be 0).
+    pub rejected: u32,
+}
+
+/// The 9D VQF ([`VQF_9D`]) over the filter scenario's stream with a magnetometer reading
+/// at every sample ([`FIELD_UT`]); its motion phase measured. A pass of its own, so that
+/// [`run_filters`]' code (and the other regions' counts) stay as they are.
+pub fn run_vqf_9d(cfg: FilterBench) -> Vqf9dOutcome {
+    let calibration = Calibration::IDENTITY;
+    let mut f = AnyFilter::new(FilterKind::Vqf, true);
+    let mut rejected = 0u32;
+    for (k, s, raw) in raw_samples(cfg) {
+        let imu = ImuSample {
+            mag: Some(Vec3::<Gauss>::from_bits(s.mag_ut(FIELD_UT.0, FIELD_UT.1))),
+            ..calibration.apply(&raw.scaled())
+        };
+        let r = if cfg.phase(k) == Some(&FILTER_MOTION) {
+            measure(VQF_9D, || black_box(&mut f).update(black_box(&imu)))
+        } else {
+            f.update(&imu)
+        };
+        rejected += u32::from(r.is_err());
+    }
+    Vqf9dOutcome {
+        q: f.orientation(),
         rejected,
     }
 }
@@ -579,6 +628,28 @@ mod tests {
         });
         assert_eq!(out.rejected, 0);
         assert_eq!(peer_calls, 2 * FilterBench::default().measured);
+    }
+
+    #[test]
+    fn the_9d_vqf_finds_north() {
+        // The 6D filters cannot know the heading; the 9D VQF, with the synthetic field,
+        // must end with the true north direction in camera axes (and the true up).
+        let cfg = FilterBench::default();
+        let out = run_vqf_9d(cfg);
+        assert_eq!(out.rejected, 0);
+        let last = ConingStream::new(cfg.stream)
+            .nth(cfg.samples() as usize - 1)
+            .unwrap();
+        let q = out.q;
+        let angle = |a: [f64; 3], b: [f64; 3]| {
+            let dot: f64 = (0..3).map(|i| a[i] * b[i]).sum();
+            dot.clamp(-1.0, 1.0).acos().to_degrees()
+        };
+        let north = q.conj().rotate(Vec3::<Q30>::from_f64([0.0, 1.0, 0.0]));
+        let e_north = angle(north.to_f64(), last.north.to_f64());
+        let e_up = angle(q.up_in_body().to_f64(), last.up.to_f64());
+        assert!(e_north < 1.0, "north off by {e_north}°");
+        assert!(e_up < 0.5, "up off by {e_up}°");
     }
 
     #[test]

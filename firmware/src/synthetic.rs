@@ -9,8 +9,14 @@
 //! q(t)  = [cos θ/2, sin θ/2 · cos φ, sin θ/2 · sin φ, 0]
 //! ω_c   = 2 q* ⊗ q̇   = Ω · (−sin θ sin φ,  sin θ cos φ,  cos θ − 1)    (rad/s, camera axes)
 //! up_c  = R_wcᵀ ẑ     =     (−sin θ sin φ,  sin θ cos φ,  cos θ)        (unit, camera axes)
+//! north_c = R_wcᵀ ŷ   = (sin φ cos φ (1 − cos θ),  cos θ + sin²φ (1 − cos θ),  −sin θ cos φ)
 //! a_c   = g · up_c                                                      (specific force)
 //! ```
+//!
+//! (R_wcᵀ is the rotation by −θ about n: v cos θ − (n × v) sin θ + n (n·v)(1 − cos θ),
+//! Rodrigues' formula, for v = ẑ and v = ŷ; the world is ENU, y north.) A magnetometer
+//! in a uniform field m_W = (0, H, Z) reads m_c = H·north_c + Z·up_c
+//! ([`ConingSample::mag_ut`]).
 //!
 //! The stream first holds q(0) still for `rest_samples` (so that rest detection can
 //! learn the gyro bias), then cones. The IMU measures in camera axes (identity
@@ -144,6 +150,23 @@ pub struct ConingSample {
     pub accel: [i16; 3],
     /// The true up direction in camera axes, R_wcᵀ ẑ, unit, Q30.
     pub up: Vec3<Q30>,
+    /// The true north direction in camera axes, R_wcᵀ ŷ (ENU: y north), unit, Q30.
+    pub north: Vec3<Q30>,
+}
+
+impl ConingSample {
+    /// A magnetometer's reading in a uniform field with horizontal (north) component
+    /// `h_ut` and vertical (up) component `z_ut`, both in µT: H·north + Z·up as
+    /// [`Gauss`](gyrowarp_core::math::Gauss) raw units (2⁻²⁰ µT), no noise. |H|, |Z| ≤ 2047 µT:
+    /// each product is below 2^11 · 2^30, the sum below 2^42.
+    pub fn mag_ut(&self, h_ut: i16, z_ut: i16) -> [i32; 3] {
+        let (n, u) = (self.north.to_bits(), self.up.to_bits());
+        // (µT · Q30) >> 10 = µT · 2^20: Gauss raw, rounded.
+        core::array::from_fn(|i| {
+            let m = h_ut as i64 * n[i] as i64 + z_ut as i64 * u[i] as i64;
+            ((m + (1 << 9)) >> 10) as i32
+        })
+    }
 }
 
 /// The stream: an endless iterator of [`ConingSample`]s.
@@ -220,6 +243,13 @@ impl Iterator for ConingStream {
         let ux = -mul30(self.sin_theta, sp);
         let uy = mul30(self.sin_theta, cp);
         let up = [ux, uy, self.cos_theta];
+        // R_wcᵀ ŷ (module docs): 1 − cos θ once; |components| ≤ 1 in Q30.
+        let vers = ONE - self.cos_theta;
+        let north = [
+            mul30(mul30(sp, cp), vers),
+            self.cos_theta + mul30(mul30(sp, sp), vers),
+            -mul30(cp, self.sin_theta),
+        ];
 
         // Gyro: x · f_mHz · 360 / (1000 · FS_dps · 2^15) counts for x in Q30 (the 2^30 of
         // Q30 and the 32768 counts of full scale leave 2^15). |x| ≤ 2^30, f ≤ 10^5:
@@ -254,6 +284,7 @@ impl Iterator for ConingStream {
             gyro,
             accel,
             up: Vec3::<Q30>::from_bits(up.map(|v| v as i32)),
+            north: Vec3::<Q30>::from_bits(north.map(|v| v as i32)),
         })
     }
 }
@@ -326,6 +357,41 @@ mod tests {
         }
         // 2π · sin 10° rad/s at ±250 °/s is 8194 counts: the motion is really there.
         assert!((8190..=8198).contains(&max_g), "{max_g}");
+    }
+
+    #[test]
+    fn north_and_the_magnetometer_follow_the_rotation() {
+        // R_wc from the quaternion q = [cos θ/2, sin θ/2 cos φ, sin θ/2 sin φ, 0] in f64:
+        // its second row is R_wcᵀ ŷ (north in camera axes), its last R_wcᵀ ẑ (up).
+        let p = ConingParams::default();
+        let theta = (p.cone_angle_mdeg as f64 / 1000.0).to_radians();
+        let omega = 2.0 * PI * p.cone_freq_mhz as f64 / 1000.0;
+        for s in ConingStream::new(p).skip(7_990).take(1_500) {
+            let k = s.index.saturating_sub(p.rest_samples as u64) as f64;
+            let phi = omega * k * p.period_us as f64 * 1e-6;
+            let (w, x, y) = (
+                (theta / 2.0).cos(),
+                (theta / 2.0).sin() * phi.cos(),
+                (theta / 2.0).sin() * phi.sin(),
+            );
+            // R = I + 2w[v]× + 2[v]×², v = (x, y, 0): the second row of R is R_wcᵀ ŷ.
+            let north = [2.0 * x * y, 1.0 - 2.0 * x * x, -2.0 * w * x];
+            let up = [-2.0 * w * y, 2.0 * w * x, 1.0 - 2.0 * (x * x + y * y)];
+            let (n, u) = (s.north.to_f64(), s.up.to_f64());
+            for i in 0..3 {
+                assert!((n[i] - north[i]).abs() < 1e-8, "{n:?} {north:?}");
+                assert!((u[i] - up[i]).abs() < 1e-8, "{u:?} {up:?}");
+            }
+            let dot: f64 = (0..3).map(|i| n[i] * u[i]).sum();
+            assert!(dot.abs() < 1e-8);
+            // 25 µT north, 43 µT down: |m| = √(25² + 43²) µT, within 1e-5 µT.
+            let m = s.mag_ut(25, -43).map(|v| v as f64 / 2f64.powi(20));
+            let norm = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+            assert!((norm - (25f64 * 25.0 + 43.0 * 43.0).sqrt()).abs() < 1e-5);
+            for i in 0..3 {
+                assert!((m[i] - (25.0 * north[i] - 43.0 * up[i])).abs() < 1e-5);
+            }
+        }
     }
 
     #[test]

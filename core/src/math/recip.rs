@@ -52,6 +52,59 @@ pub fn div_frac(a: i32, v: i32, frac: u32) -> Option<i64> {
     Some(crate::math::q::round_shift(p, shift - frac.min(31)))
 }
 
+/// ⌊n / d⌋ exactly for d ≥ 2³² and a quotient of at most 2²⁷ (n < (d + 1)·2²⁷), without
+/// a 64-bit division: the short atan2's q = tan φ (`trig::atan2_q30_short`) on a
+/// Cortex-M3/M4, where `u64 / u64` is a call of the compiler's `u64_div_rem` (about 270
+/// instructions per call on an M4, measured in `firmware/bench.sh`'s 9D VQF; on Armv6-M,
+/// without UDIV, [`recip`]'s seed is a call too and this is no faster). Outside those
+/// ranges it is the plain division (the same value, slowly).
+///
+/// With l = leading zeros of d (1 … 31) the top 32 bits d_n = ⌊d·2^l / 2³²⌋ ∈ [2³¹, 2³²)
+/// have the reciprocal m·2⁻⁶³ ([`recip`]; relative error below 2⁻²⁸, low), so
+///
+/// ```text
+/// q̃ = ⌊⌊n·m / 2³²⌋ / 2^(63 − l)⌋ ≈ n / (d_n·2^(32 − l))     (n·m as n_hi·m + ⌊n_lo·m / 2³²⌋)
+/// ```
+///
+/// errs high by less than (q + 1)·2⁻³¹ + 1 (d_n·2^(32−l) ≤ d < (d_n + 1)·2^(32−l)) and
+/// low by less than q·2⁻²⁸ + 1 + 2⁻³² ≤ 1.5 (the reciprocal and the floors), so
+/// q̃ ∈ [q − 1, q + 1]; the exact remainder n − q̃·d (q̃·d ≤ n + d < 2⁶⁴, u64) moves it by
+/// one per step — the loops allow two steps down and three up.
+pub fn div_u64_small_quotient(n: u64, d: u64) -> u64 {
+    if d >> 32 == 0 || d >> 63 != 0 || n >> 27 >= d {
+        return n / d.max(1);
+    }
+    let l = d.leading_zeros(); // 1 ..= 31
+    let dn = ((d << l) >> 32) as u32; // ≥ 2^31
+    let Some((m, _)) = recip(dn) else {
+        return n / d; // unreachable: dn ≥ 2^31
+    };
+    // n·m / 2^32 = n_hi·m + n_lo·m / 2^32 (n_hi < 2^32: the sum is below 2^64 + 2^32 / 2^32).
+    let (n_hi, n_lo) = ((n >> 32) as u32, n as u32);
+    let nm = mul_u32(n_hi, m).wrapping_add(mul_u32(n_lo, m) >> 32);
+    let mut q = nm >> (63 - l);
+    // q̃·d with d = d_hi·2^32 + d_lo: q̃ ≤ 2^27 + 1 and d < 2^63, so q̃·d ≤ n + d < 2^64.
+    let (d_hi, d_lo) = ((d >> 32) as u32, d as u32);
+    let times_d = |q: u64| mul_u32(q as u32, d_lo).wrapping_add(q.wrapping_mul(d_hi as u64) << 32);
+    let mut p = times_d(q);
+    // At most one step down (q̃ ≤ q + 1) and two up (q̃ ≥ q − 2); fixed step counts and
+    // wrapping steps (which the ranges keep exact) leave no path that could panic, and a
+    // test checks the quotient against `/`.
+    for _ in 0..2 {
+        if p > n {
+            q = q.wrapping_sub(1);
+            p = p.wrapping_sub(d);
+        }
+    }
+    for _ in 0..3 {
+        if n.wrapping_sub(p) >= d {
+            q = q.wrapping_add(1);
+            p = p.wrapping_add(d);
+        }
+    }
+    q
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -92,5 +145,43 @@ mod tests {
         }
         assert_eq!(div_frac(5, 0, 3), None);
         assert_eq!(div_frac(5, -2, 3), None);
+    }
+
+    #[test]
+    fn small_quotients_are_exact() {
+        // Random divisors over [2^32, 2^63) and numerators up to the quotient bound 2^27,
+        // plus the edges: every quotient equals the division's.
+        let mut v = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            v ^= v << 13;
+            v ^= v >> 7;
+            v ^= v << 17;
+            v
+        };
+        let mut cases = vec![
+            (0, 1 << 32),
+            ((1 << 32) - 1, 1 << 32),
+            (1 << 32, 1 << 32),
+            ((1 << 59) - 1, 1 << 32),
+            ((1 << 59) + (1 << 32) - 1, 1 << 32),
+            (u64::MAX >> 1, (1 << 63) - 1),
+            (123, 5),
+            (u64::MAX, 1 << 32),
+            (u64::MAX, 1 << 63),
+        ];
+        for _ in 0..300_000 {
+            let bits = 32 + (next() % 31) as u32;
+            let d = (next() >> (64 - bits)) | (1 << (bits - 1));
+            let q = next() % ((1 << 27) + 1);
+            let r = next() % d;
+            if let Some(n) = q.checked_mul(d).and_then(|p| p.checked_add(r)) {
+                cases.push((n, d));
+                cases.push((q * d, d));
+                cases.push((n, d | (d >> 1)));
+            }
+        }
+        for (n, d) in cases {
+            assert_eq!(div_u64_small_quotient(n, d), n / d, "{n} / {d}");
+        }
     }
 }

@@ -120,6 +120,14 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
     let [w, x, y, z] = outcome.q_mahony_no_rest.to_bits();
     writeln!(out, "check mahony_norest {w} {x} {y} {z}")?;
     writeln!(out, "check rejected {}", outcome.rejected)?;
+    // The 9D VQF: a pass of its own over the same stream, with the magnetometer.
+    let v9 = bench::run_vqf_9d(cfg);
+    let [w, x, y, z] = v9.q.to_bits();
+    writeln!(
+        out,
+        "check vqf_9d {w} {x} {y} {z} (rejected {})",
+        v9.rejected
+    )?;
     let qm = madgwick.quat;
     let qh = mahony.quat;
     writeln!(
