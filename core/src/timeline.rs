@@ -244,7 +244,14 @@ fn fraction(num: Duration, den: Duration) -> Q30 {
         d >>= 1;
     }
     let d = d.max(1);
-    Q30::from_bits((((n << 30) + d / 2) / d).clamp(0, 1 << 30) as i32)
+    // (n·2^30 + d/2) / d: below 2^62 / 1, a quotient of at most 2^30 + 1/2. On a 32-bit
+    // Cortex-M by the exact long division by the 32-bit d ([`div_u64_u32`]) instead of
+    // the compiler's 64-bit division call — the same value.
+    #[cfg(target_pointer_width = "64")]
+    let q = ((n << 30) + d / 2) / d;
+    #[cfg(not(target_pointer_width = "64"))]
+    let q = crate::math::recip::div_u64_u32(((n << 30) + d / 2) as u64, d as u32) as i64;
+    Q30::from_bits(q.clamp(0, 1 << 30) as i32)
 }
 
 #[cfg(test)]

@@ -52,6 +52,60 @@ pub fn div_frac(a: i32, v: i32, frac: u32) -> Option<i64> {
     Some(crate::math::q::round_shift(p, shift - frac.min(31)))
 }
 
+/// ⌊n / d⌋ exactly for a 32-bit divisor, without a 64-bit division where the quotient
+/// fits 32 bits (n < d·2³², i.e. ⌊n / 2³²⌋ < d): the long division of Hacker's Delight
+/// (Warren, § 9-4 "divlu"), two 16-bit quotient digits, each from one 32 / 16-bit
+/// hardware division of the normalised divisor and at most two corrections. A Cortex-M4
+/// divides 32 bits in one instruction (UDIV); `u64 / u64` there is a call of the
+/// compiler's `u64_div_rem`, ~270 instructions. Larger quotients take the plain
+/// division (the same value); d = 0 gives u64::MAX (callers divide by positive values).
+///
+/// Per digit: with the divisor normalised (v ∈ [2³¹, 2³²), its halves v₁, v₀) and the
+/// remainder's top 32 bits u, the estimate q̂ = ⌊u / v₁⌋ is at most two above the digit
+/// (Knuth's Theorem 4.3.1B); q̂ is lowered while q̂ ≥ 2¹⁶ or q̂·v₀ > r̂·2¹⁶ + u_next
+/// (r̂ = u − q̂v₁, stopping once r̂ ≥ 2¹⁶, where the test can no longer fail).
+pub fn div_u64_u32(n: u64, d: u32) -> u64 {
+    if d == 0 {
+        return u64::MAX;
+    }
+    let (u1, u0) = ((n >> 32) as u32, n as u32);
+    if u1 >= d {
+        return n / d as u64;
+    }
+    const B: u32 = 1 << 16;
+    let s = d.leading_zeros();
+    let v = d << s;
+    let (v1, v0) = (v >> 16, v & 0xFFFF);
+    // The dividend shifted by s: u1 < d keeps its top 32 bits below v (no overflow).
+    let un32 = if s == 0 {
+        u1
+    } else {
+        (u1 << s) | (u0 >> (32 - s))
+    };
+    let un10 = u0 << s;
+    let (un1, un0) = (un10 >> 16, un10 & 0xFFFF);
+    // One quotient digit of (u·2¹⁶ + next) / v for u < v: (digit, u·2¹⁶ + next − digit·v).
+    let digit = |u: u32, next: u32| {
+        let mut q = u / v1; // v1 ≥ 2^15: never zero
+        let mut r = u - q * v1;
+        while q >= B || q * v0 > (r << 16) + next {
+            q -= 1;
+            r += v1;
+            if r >= B {
+                break;
+            }
+        }
+        // The new remainder is below v: the wrapping arithmetic is exact modulo 2³².
+        (
+            q,
+            (u << 16).wrapping_add(next).wrapping_sub(q.wrapping_mul(v)),
+        )
+    };
+    let (q1, un21) = digit(un32, un1);
+    let (q0, _) = digit(un21, un0);
+    ((q1 << 16) | q0) as u64
+}
+
 /// ⌊n / d⌋ exactly for d ≥ 2³² and a quotient of at most 2²⁷ (n < (d + 1)·2²⁷), without
 /// a 64-bit division: the short atan2's q = tan φ (`trig::atan2_q30_short`) on a
 /// Cortex-M3/M4, where `u64 / u64` is a call of the compiler's `u64_div_rem` (about 270
@@ -147,17 +201,50 @@ mod tests {
         assert_eq!(div_frac(5, -2, 3), None);
     }
 
-    #[test]
-    fn small_quotients_are_exact() {
-        // Random divisors over [2^32, 2^63) and numerators up to the quotient bound 2^27,
-        // plus the edges: every quotient equals the division's.
-        let mut v = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
+    /// Marsaglia's xorshift64 from `seed` (≠ 0): the tests' reproducible operands.
+    fn xorshift(mut v: u64) -> impl FnMut() -> u64 {
+        move || {
             v ^= v << 13;
             v ^= v >> 7;
             v ^= v << 17;
             v
-        };
+        }
+    }
+
+    #[test]
+    fn long_division_by_32_bits_is_exact() {
+        let mut next = xorshift(0x9e37_79b9_7f4a_7c15);
+        let mut cases = vec![
+            (0u64, 1u32),
+            (u64::MAX, 1),
+            (u64::MAX, u32::MAX),
+            ((u32::MAX as u64) << 32, u32::MAX),
+            (((u32::MAX as u64) << 32) - 1, u32::MAX),
+            (1 << 62, 1 << 31),
+            ((1 << 62) + (1 << 31) - 1, (1 << 31) + 1),
+            (12345, 0),
+        ];
+        for _ in 0..300_000 {
+            let bits = 1 + (next() % 32) as u32;
+            let d = ((next() >> (64 - bits)) as u32) | (1 << (bits - 1));
+            let n = next() >> (next() % 64);
+            cases.push((n, d));
+            // Quotients near 2^32 (the digit corrections) and exact multiples.
+            let q = next() >> 32;
+            cases.push((q * d as u64, d));
+            cases.push((q * d as u64 + (d as u64 - 1), d));
+        }
+        for (n, d) in cases {
+            let want = if d == 0 { u64::MAX } else { n / d as u64 };
+            assert_eq!(div_u64_u32(n, d), want, "{n} / {d}");
+        }
+    }
+
+    #[test]
+    fn small_quotients_are_exact() {
+        // Random divisors over [2^32, 2^63) and numerators up to the quotient bound 2^27,
+        // plus the edges: every quotient equals the division's.
+        let mut next = xorshift(0x2545_f491_4f6c_dd1d);
         let mut cases = vec![
             (0, 1 << 32),
             ((1 << 32) - 1, 1 << 32),
