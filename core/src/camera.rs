@@ -29,8 +29,7 @@
 //! inside the lens model's monotonic range and within 70.5° of the axis).
 
 use crate::math::q::f64_to_raw;
-#[cfg(not(target_pointer_width = "64"))]
-use crate::math::recip::div_u64_u32;
+use crate::math::recip::div_i64_u32;
 use crate::math::Q30;
 use crate::time::{Duration, Instant};
 
@@ -306,8 +305,9 @@ impl Camera {
             ReadoutDirection::TopToBottom => y,
             ReadoutDirection::BottomToTop => ((h - 1) << PX_FRAC) - y,
         };
-        // readout < 1 s < 2^30 ns and |rows| < 2^14 · 2^16: the product is below 2^60.
-        let dt = self.readout.nanos() * rows / (h << PX_FRAC);
+        // readout < 1 s < 2^30 ns and |rows| < 2^14 · 2^16: the product is below 2^60; the
+        // divisor H·2^16 ≤ 2^29 (`div_i64_u32`: no 64-bit division on a Cortex-M).
+        let dt = div_i64_u32(self.readout.nanos() * rows, (h << PX_FRAC) as u32);
         t_frame + Duration::from_nanos(dt)
     }
 
@@ -373,8 +373,10 @@ impl Camera {
             in_range = false;
         }
         // x/z in Q28: |d| ≤ 2^30 (unit vector), z ≥ 2^30/3, so |x/z| < 3·2^28 < 2^30.
-        let xn = div_toward_zero(d[0], NORM_FRAC, z);
-        let yn = div_toward_zero(d[1], NORM_FRAC, z);
+        // z ∈ [2^30/3, 2^30]: a 32-bit divisor (`div_i64_u32`: no 64-bit division on a
+        // Cortex-M).
+        let xn = div_i64_u32((d[0] as i64) << NORM_FRAC, z as u32);
+        let yn = div_i64_u32((d[1] as i64) << NORM_FRAC, z as u32);
         // r² in Q28: each square < 2^60.
         let mut r2 = round_shift_i64(xn * xn, NORM_FRAC) + round_shift_i64(yn * yn, NORM_FRAC);
         if r2 > self.r2_max {
@@ -410,27 +412,6 @@ impl Camera {
         let half = 1i32 << (PX_FRAC - 1);
         let inside = |v: i32, n: u16| v >= -half && v <= ((n as i32) << PX_FRAC) - half;
         inside(p[0], self.width) && inside(p[1], self.height)
-    }
-}
-
-/// (a·2^frac) / z truncated toward zero, as `/` does, for z in [1, 2³¹) and frac ≤ 31:
-/// on a 64-bit host one division; on a 32-bit Cortex-M the exact long division by a
-/// 32-bit divisor ([`div_u64_u32`]: two hardware 32-bit divisions on an M4 instead of a
-/// call of the compiler's 64-bit division) — the same value. |a|·2^frac < 2⁶².
-#[inline(always)]
-fn div_toward_zero(a: i32, frac: u32, z: i64) -> i64 {
-    #[cfg(target_pointer_width = "64")]
-    {
-        ((a as i64) << frac) / z
-    }
-    #[cfg(not(target_pointer_width = "64"))]
-    {
-        let q = div_u64_u32((a.unsigned_abs() as u64) << frac, z as u32) as i64;
-        if a < 0 {
-            -q
-        } else {
-            q
-        }
     }
 }
 

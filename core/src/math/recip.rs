@@ -52,6 +52,30 @@ pub fn div_frac(a: i32, v: i32, frac: u32) -> Option<i64> {
     Some(crate::math::q::round_shift(p, shift - frac.min(31)))
 }
 
+/// n / d truncated toward zero — Rust's `/` — for a divisor 0 < d < 2³² (d = 0 gives
+/// 0 on a Cortex-M; the callers divide by positive values): one division on a 64-bit
+/// host; on a 32-bit Cortex-M the long division [`div_u64_u32`] of |n| with the sign put
+/// back — the same value (a quotient beyond 32 bits takes the plain division there).
+#[inline(always)]
+pub fn div_i64_u32(n: i64, d: u32) -> i64 {
+    #[cfg(target_pointer_width = "64")]
+    {
+        n / d as i64
+    }
+    #[cfg(not(target_pointer_width = "64"))]
+    {
+        if d == 0 {
+            return 0;
+        }
+        let q = div_u64_u32(n.unsigned_abs(), d) as i64;
+        if n < 0 {
+            q.wrapping_neg()
+        } else {
+            q
+        }
+    }
+}
+
 /// ⌊n / d⌋ exactly for a 32-bit divisor, without a 64-bit division where the quotient
 /// fits 32 bits (n < d·2³², i.e. ⌊n / 2³²⌋ < d): the long division of Hacker's Delight
 /// (Warren, § 9-4 "divlu"), two 16-bit quotient digits, each from one 32 / 16-bit
@@ -238,6 +262,32 @@ mod tests {
             let want = if d == 0 { u64::MAX } else { n / d as u64 };
             assert_eq!(div_u64_u32(n, d), want, "{n} / {d}");
         }
+    }
+
+    #[test]
+    fn signed_division_by_32_bits_truncates_as_rust_does() {
+        // The Cortex-M form of `div_i64_u32` (the magnitude's long division, the sign
+        // put back) against `/`.
+        let form = |n: i64, d: u32| {
+            let q = div_u64_u32(n.unsigned_abs(), d) as i64;
+            if n < 0 {
+                q.wrapping_neg()
+            } else {
+                q
+            }
+        };
+        let mut next = xorshift(0x0123_4567_89ab_cdef);
+        for _ in 0..200_000 {
+            let v = next();
+            let n = (v as i64) >> (v % 62);
+            let d = ((next() >> (32 + v % 32)) as u32).max(1);
+            for n in [n, -n] {
+                assert_eq!(form(n, d), n / d as i64, "{n} / {d}");
+                assert_eq!(div_i64_u32(n, d), n / d as i64);
+            }
+        }
+        assert_eq!(form(i64::MIN, 1), i64::MIN);
+        assert_eq!(form(-7, 2), -3);
     }
 
     #[test]
