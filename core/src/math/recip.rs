@@ -1,4 +1,6 @@
-//! Reciprocals without a 64-bit division, for the per-vertex warp.
+//! Reciprocals and divisions without a 64-bit division: for the per-vertex warp, and on
+//! a Cortex-M for the projections, row times and interpolation fractions of the exact
+//! solves and the smoother, and for the short atan2 of VQF's heading.
 //!
 //! A Cortex-M4 divides 32 by 32 bits in one instruction but has no 64-bit divide (the
 //! compiler's `u64_div_rem` takes hundreds of instructions). For v > 0 let l be its
@@ -165,9 +167,9 @@ pub fn div_u64_small_quotient(n: u64, d: u64) -> u64 {
     let (d_hi, d_lo) = ((d >> 32) as u32, d as u32);
     let times_d = |q: u64| mul_u32(q as u32, d_lo).wrapping_add(q.wrapping_mul(d_hi as u64) << 32);
     let mut p = times_d(q);
-    // At most one step down (q̃ ≤ q + 1) and two up (q̃ ≥ q − 2); fixed step counts and
-    // wrapping steps (which the ranges keep exact) leave no path that could panic, and a
-    // test checks the quotient against `/`.
+    // q̃ ∈ [q − 1, q + 1] (above): the loops allow two steps down and three up, a margin.
+    // Fixed step counts and wrapping steps (which the ranges keep exact) leave no path
+    // that could panic, and a test checks the quotient against `/`.
     for _ in 0..2 {
         if p > n {
             q = q.wrapping_sub(1);
