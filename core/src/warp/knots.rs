@@ -45,7 +45,7 @@
 //! | u = α₀ C/B, w = 1 − u + u² | Q30 in i32 | u clamped to \|u\| ≤ 1/2, w ∈ [3/4, 7/4] | 9.3·10⁻¹⁰ |
 
 use crate::camera::{Camera, PX_FRAC, ROW_TIME_MARGIN};
-use crate::math::q::{round_shift, sat32};
+use crate::math::q::{round_shift, sat32, shr_round};
 use crate::math::recip::recip;
 use crate::math::wide::mul_i32;
 use crate::math::{Quat, Q30};
@@ -244,14 +244,12 @@ impl<'a, const K: usize> Knots<'a, K> {
     fn forms_of(&self, c: &[[i32; 3]; 6], nx: i32, ny: i32, step: i32) -> Forms {
         let one = 1i64 << 28;
         Forms {
-            // Q29 · Q28 = Q57; each product < 2^62, and the sum is a·n ≤ |a||n| < 2^62.
-            f: c.map(|a| {
-                (a[0] as i64 * nx as i64)
-                    .saturating_add(a[1] as i64 * ny as i64)
-                    .saturating_add(a[2] as i64 * one)
-            }),
-            // Q29 · Q30 = Q59 → Q57.
-            inc: c.map(|a| round_shift(a[0] as i64 * step as i64, 2)),
+            // Q29 · Q28 = Q57; each product ≤ 2^62 and the constant term ≤ 2^59, so
+            // a_x n_x + a_z (below 2^62 + 2^59) needs no check; the sum is a·n ≤ |a||n| <
+            // 2^62 for a checked grid, and the one saturating add clamps anything beyond.
+            f: c.map(|a| (mul_i32(a[0], nx) + a[2] as i64 * one).saturating_add(mul_i32(a[1], ny))),
+            // Q29 · Q30 = Q59 → Q57 (below 2^61: the rounding add needs no check).
+            inc: c.map(|a| shr_round(mul_i32(a[0], step), 2)),
         }
     }
 

@@ -398,18 +398,19 @@ pub(crate) fn balance_rows(
             v.x = v.x.saturating_add(div(s[0]));
             v.y = v.y.saturating_add(div(s[1]));
         };
-        let mut left: Option<[i32; 2]> = None;
-        for (i, v) in row.iter_mut().enumerate() {
-            let c = match (a.get(i), b.get(i)) {
-                (Some(p), Some(q)) => Some([p[0] + q[0], p[1] + q[1]]),
-                _ => None,
-            };
-            match (left, c) {
-                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 3),
-                (Some(e), None) | (None, Some(e)) => add(v, e, 2),
-                (None, None) => {}
+        // The first vertex (one cell column), the inner ones (two), the last (one): a and
+        // b hold cols − 1 cells each, so the inner vertices pair with the cells after the
+        // first.
+        let mut cells = a.iter().zip(b).map(|(p, q)| [p[0] + q[0], p[1] + q[1]]);
+        if let (Some(mut left), Some((first, rest))) = (cells.next(), row.split_first_mut()) {
+            add(first, left, 2);
+            if let Some((last, inner)) = rest.split_last_mut() {
+                for (v, c) in inner.iter_mut().zip(cells) {
+                    add(v, [left[0] + c[0], left[1] + c[1]], 3);
+                    left = c;
+                }
+                add(last, left, 2);
             }
-            left = c;
         }
         core::mem::swap(&mut prev, &mut cur);
     }

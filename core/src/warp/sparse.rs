@@ -454,13 +454,18 @@ impl Segment {
                     + mul_i32(w[3], self.d[3][k])
             })
         };
-        // One coordinate's values Q/2N³, point after point: Q and its differences one
-        // step on (three adds). |Q/2N³| is the cubic of differences below 2²⁵ (Lebesgue
-        // constant < 2): it fits i32. One coordinate at a time keeps the state in
-        // registers.
-        let walk = |k: usize| {
+        // One coordinate's values Q/2N³ + c, point after point: Q and its differences one
+        // step on (three adds). The affine part c + m·g (the middle node's coordinate and,
+        // for x, the output step g = cell from the middle node) rides in the differences:
+        // Q(0) + 2N³·c and Δ¹ + 2N³·g, so that ⌊(Q(m) + 2N³(c + m g)) / 2N³⌋ =
+        // ⌊Q(m) / 2N³⌋ + c + m g exactly. The sum stays inside i32: |c| < 2²⁹ (a bounded
+        // node), |lin + m g| ≤ 3 pitches < 2²⁹ and |Q/2N³| < 2²⁶ (differences below 2²⁵,
+        // Lebesgue constant < 2), so the former saturating adds never acted and the
+        // values are the same. One coordinate at a time keeps the state in registers.
+        let walk = |k: usize, c: i64, g: i64| {
             let [mut q0, mut q1, mut q2, q3] = start(k);
-            q0 += n * n * n;
+            q0 += n * n * n + (c << sh);
+            q1 += g << sh;
             move || {
                 q0 += q1;
                 q1 += q2;
@@ -468,19 +473,14 @@ impl Segment {
                 (q0 >> sh) as i32
             }
         };
-        let (mut next_x, mut next_y) = (walk(0), walk(1));
-        // x less its output step from the middle node, which the points add back.
-        let mut lin = self.lin;
         let [mx, my] = self.mid;
-        let mut step_x = move || {
-            lin = lin.wrapping_add(self.cell);
-            mx.saturating_add(lin.saturating_add(next_x()))
-        };
+        let mut step_x = walk(0, mx as i64 + self.lin as i64, self.cell as i64);
+        let mut next_y = walk(1, my as i64, 0);
         // Points before the row (i₀ < 0, the row's first segments): only its lattice
         // nodes are kept, for the finer windows.
         let mut m = 1;
         while m < n && self.base + m < 0 {
-            let src = [step_x(), my.saturating_add(next_y())];
+            let src = [step_x(), next_y()];
             nodes.before_node(self.base + m, src);
             m += 1;
         }
@@ -493,16 +493,17 @@ impl Segment {
             v.x = step_x();
         }
         // Camera::contains with the bounds hoisted: between usable nodes (converged, in
-        // range) only the frame is looked at.
+        // range) only the frame is looked at. x ∈ [−½, W − ½] px as one unsigned compare:
+        // x + ½ (wrapping) ≤ W as u32 (a wrapped sum is negative, above W as u32).
         let half = 1i32 << (PX_FRAC - 1);
-        let [w, h] =
-            [out.camera.width(), out.camera.height()].map(|d| ((d as i32) << PX_FRAC) - half);
+        let [w, h] = [out.camera.width(), out.camera.height()].map(|d| (d as u32) << PX_FRAC);
+        let inside = |v: i32, d: u32| v.wrapping_add(half) as u32 <= d;
         let mut valid = 0u32;
         for v in row.iter_mut() {
-            v.y = my.saturating_add(next_y());
-            let inside = v.x >= -half && v.x <= w && v.y >= -half && v.y <= h;
-            valid += inside as u32;
-            v.status = if inside {
+            v.y = next_y();
+            let ok = inside(v.x, w) & inside(v.y, h);
+            valid += ok as u32;
+            v.status = if ok {
                 VertexStatus::Valid
             } else {
                 VertexStatus::OutsideFrame
@@ -825,31 +826,36 @@ fn centre_errors(
             && small(ea[1])
             && small(eb[0])
             && small(eb[1]);
-        for k in a + 1..b {
-            let e = if linear {
-                // e_a + (e_b − e_a)·(k − a)/(b − a), rounded: |e_b − e_a| < 2²⁵, and
-                // 2·(k − a) < 16: the product is below 2²⁹.
-                let t = (k - a) as i32;
-                let len = (b - a) as i32;
-                let lerp = |u: i32, v: i32| {
-                    let num = (v - u) * t * 2 + len;
-                    // A full segment divides by a power of two: a shift (floored).
-                    u + if len == CENTRE_STEP as i32 {
-                        num >> (CENTRE_STEP.trailing_zeros() + 1)
-                    } else {
-                        num.div_euclid(2 * len)
-                    }
+        let len = (b - a) as i32;
+        if linear && len == CENTRE_STEP as i32 {
+            // A full segment: e_a + ⌊((e_b − e_a)·2t + len) / 2·len⌋ with the numerator
+            // one add per centre (|e_b − e_a| < 2²⁵ and 2t < 16: below 2²⁹) and the
+            // division a shift.
+            let sh = CENTRE_STEP.trailing_zeros() + 1;
+            let d = [2 * (eb[0] - ea[0]), 2 * (eb[1] - ea[1])];
+            let mut num = [len, len];
+            for slot in row.get_mut(a + 1..b).unwrap_or_default() {
+                num = [num[0] + d[0], num[1] + d[1]];
+                *slot = [ea[0] + (num[0] >> sh), ea[1] + (num[1] >> sh)];
+            }
+        } else {
+            for k in a + 1..b {
+                let e = if linear {
+                    // The row's last, shorter segment: e_a + (e_b − e_a)·(k − a)/(b − a),
+                    // rounded, as above.
+                    let t = (k - a) as i32;
+                    let lerp = |u: i32, v: i32| u + ((v - u) * t * 2 + len).div_euclid(2 * len);
+                    [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
+                } else {
+                    // The vertex above the centre is half a cell away: its source row
+                    // starts the band search.
+                    let hint = top.get(k).map_or(y, |v| v.y);
+                    let p = solver.point(k as u16, y, hint);
+                    error(k, p.src)
                 };
-                [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
-            } else {
-                // The vertex above the centre is half a cell away: its source row
-                // starts the band search.
-                let hint = top.get(k).map_or(y, |v| v.y);
-                let p = solver.point(k as u16, y, hint);
-                error(k, p.src)
-            };
-            if let Some(slot) = row.get_mut(k) {
-                *slot = e;
+                if let Some(slot) = row.get_mut(k) {
+                    *slot = e;
+                }
             }
         }
         a = b;
