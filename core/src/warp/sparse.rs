@@ -709,10 +709,10 @@ fn vertex_walks(grid: MeshGrid) -> [Walk; LEVELS] {
     Lattice::of(grid.cols as usize, cell).map_or(CENTRE_WALKS, |l| l.walks())
 }
 
-/// The centre rows' walk: every [`CENTRE_STEP`]th centre.
+/// The centre rows' walk: every [`CENTRE_COARSE`]th centre.
 const CENTRE_WALKS: [Walk; LEVELS] = [Walk {
     first: 0,
-    pitch: CENTRE_STEP as i32,
+    pitch: CENTRE_COARSE as i32,
 }; LEVELS];
 
 /// The vertex rows, then the balancing with the centre rows.
@@ -748,22 +748,31 @@ fn build(
     Ok(stats)
 }
 
-/// Centre nodes every 8th cell: the centre *error* (exact − bilinear, the curvature of
-/// the mapping over a cell) varies slowly along a row, more slowly than the source.
+/// The fine centre pitch: where a coarse segment ([`CENTRE_COARSE`]) fails its check,
+/// its middle is solved and its two halves, [`CENTRE_STEP`] centres each, are checked the
+/// same way; the centre *error* (exact − bilinear, the curvature of the mapping over a
+/// cell) varies slowly along a row, more slowly than the source.
 pub const CENTRE_STEP: usize = 8;
-// The linear fill shifts by log2(2 · CENTRE_STEP).
+
+/// Centre nodes every 16th cell (and the last): the coarse segments.
+pub const CENTRE_COARSE: usize = 2 * CENTRE_STEP;
+// The linear fills of full segments shift by log2(2 · segment).
 const _: () = assert!(CENTRE_STEP.is_power_of_two());
 
-/// The largest second difference of the node errors around a segment for which the
-/// errors between are interpolated linearly (Px raw, 2⁻⁸ px: the linear interpolation
-/// then errs by at most |Δ²|/8 = 2⁻¹¹ px in a centre error, half of it in a vertex).
+/// The largest second difference of the node errors around a segment (at its own
+/// pitch, coarse or fine) for which the errors between are interpolated linearly (Px
+/// raw, 2⁻⁸ px: the linear interpolation of a smooth error then errs by at most
+/// |Δ²|/8 = 2⁻¹¹ px in a centre error, half of it in a vertex; a kink between the nodes
+/// by at most |Δ²|).
 pub const CENTRE_TOLERANCE: i32 = 1 << (PX_FRAC - 8);
 
 /// Cell row errors: exact − bilinear (the mean of the corners `top`[i], [i + 1],
 /// `bottom`[i], [i + 1]) at the centres of row y, into `row`. Solved at every
-/// [`CENTRE_STEP`]th centre and the last; between two nodes linear, unless the second
-/// difference of the node errors at either end exceeds [`CENTRE_TOLERANCE`] (or an error
-/// exceeds ±2²⁴ Px raw, 256 px), when the centres between are solved.
+/// [`CENTRE_COARSE`]th centre and the last; a coarse segment is linear between its nodes
+/// unless the second difference of the node errors at either end exceeds
+/// [`CENTRE_TOLERANCE`] (or an error exceeds ±2²⁴ Px raw, 256 px); then its middle is
+/// solved and each half is linear or, failing the same check at the fine pitch
+/// [`CENTRE_STEP`], solved centre by centre.
 fn centre_errors(
     y: i32,
     top: &[Vertex],
@@ -778,12 +787,12 @@ fn centre_errors(
     let Some(last) = n.checked_sub(1) else {
         return;
     };
-    // The nodes: every CENTRE_STEPth centre, then the last.
+    // The coarse nodes: every CENTRE_COARSEth centre, then the last.
     let mut hint = y;
     let mut c = 0u16;
     let mut i = 0usize;
     loop {
-        let p = if i == last && !i.is_multiple_of(CENTRE_STEP) {
+        let p = if i == last && !i.is_multiple_of(CENTRE_COARSE) {
             solver.point(i as u16, y, hint)
         } else {
             let p = solver.node(0, c, y, hint);
@@ -797,68 +806,145 @@ fn centre_errors(
         if i == last {
             break;
         }
-        i = (i + CENTRE_STEP).min(last);
+        i = (i + CENTRE_COARSE).min(last);
     }
     let node = |row: &[[i32; 2]], i: usize| row.get(i).copied().unwrap_or_default();
-    // Δ² at node a (between its neighbours a − s and a + s'), per coordinate: uniform
-    // inside the row; at the ends and beside the last (shorter) segment it is not
-    // defined and counts as large only through the neighbouring interior nodes.
-    let curved = |row: &[[i32; 2]], a: usize| -> bool {
-        if a == 0 || a + CENTRE_STEP > last {
+    // Δ² at node a of pitch s (between a − s and a + s), per coordinate: uniform inside
+    // the row; at the ends and beside the last (shorter) segment it is not defined and
+    // counts as large only through the neighbouring interior nodes.
+    let curved = |row: &[[i32; 2]], a: usize, s: usize| -> bool {
+        if a < s || a + s > last {
             return false;
         }
-        let (l, m, r) = (
-            node(row, a - CENTRE_STEP),
-            node(row, a),
-            node(row, a + CENTRE_STEP),
-        );
+        let (l, m, r) = (node(row, a - s), node(row, a), node(row, a + s));
         // |e| ≤ 2²⁸: the second difference is below 2³⁰.
         (0..2).any(|k| (l[k] - 2 * m[k] + r[k]).abs() > CENTRE_TOLERANCE)
     };
-    let mut a = 0usize;
-    while a < last {
-        let b = (a + CENTRE_STEP).min(last);
+    // Whether segment [a, b] of pitch s is linear: both ends' Δ² within the tolerance and
+    // both errors within ±2²⁴.
+    let linear = |row: &[[i32; 2]], a: usize, b: usize, s: usize| -> bool {
+        let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
+        !curved(row, a, s) && !curved(row, b, s) && small(node(row, a)) && small(node(row, b))
+    };
+    // The errors strictly between a and b: e_a + ⌊((e_b − e_a)·2t + len) / 2·len⌋, the
+    // numerator one add per centre (|e_b − e_a| < 2²⁵ and 2t < 2·len ≤ 32: below 2³⁰),
+    // the division a shift for a full segment (a power of two).
+    let fill = |row: &mut [[i32; 2]], a: usize, b: usize| {
         let (ea, eb) = (node(row, a), node(row, b));
-        let small = |v: i32| v.abs() < 1 << 24;
-        let linear = !curved(row, a)
-            && !curved(row, b)
-            && small(ea[0])
-            && small(ea[1])
-            && small(eb[0])
-            && small(eb[1]);
         let len = (b - a) as i32;
-        if linear && len == CENTRE_STEP as i32 {
-            // A full segment: e_a + ⌊((e_b − e_a)·2t + len) / 2·len⌋ with the numerator
-            // one add per centre (|e_b − e_a| < 2²⁵ and 2t < 16: below 2²⁹) and the
-            // division a shift.
-            let sh = CENTRE_STEP.trailing_zeros() + 1;
-            let d = [2 * (eb[0] - ea[0]), 2 * (eb[1] - ea[1])];
-            let mut num = [len, len];
-            for slot in row.get_mut(a + 1..b).unwrap_or_default() {
+        let d = [2 * (eb[0] - ea[0]), 2 * (eb[1] - ea[1])];
+        let mut num = [len, len];
+        let slots = row.get_mut(a + 1..b).unwrap_or_default();
+        if (len as u32).is_power_of_two() {
+            let sh = len.trailing_zeros() + 1;
+            for slot in slots {
                 num = [num[0] + d[0], num[1] + d[1]];
                 *slot = [ea[0] + (num[0] >> sh), ea[1] + (num[1] >> sh)];
             }
         } else {
-            for k in a + 1..b {
-                let e = if linear {
-                    // The row's last, shorter segment: e_a + (e_b − e_a)·(k − a)/(b − a),
-                    // rounded, as above.
-                    let t = (k - a) as i32;
-                    let lerp = |u: i32, v: i32| u + ((v - u) * t * 2 + len).div_euclid(2 * len);
-                    [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
-                } else {
-                    // The vertex above the centre is half a cell away: its source row
-                    // starts the band search.
-                    let hint = top.get(k).map_or(y, |v| v.y);
-                    let p = solver.point(k as u16, y, hint);
-                    error(k, p.src)
-                };
-                if let Some(slot) = row.get_mut(k) {
-                    *slot = e;
-                }
+            for slot in slots {
+                num = [num[0] + d[0], num[1] + d[1]];
+                *slot = [
+                    ea[0] + num[0].div_euclid(2 * len),
+                    ea[1] + num[1].div_euclid(2 * len),
+                ];
+            }
+        }
+    };
+    // The vertex above a centre is half a cell away: its source row starts the band
+    // search of a centre solved on its own.
+    let mut solve = |row: &mut [[i32; 2]], k: usize| {
+        let hint = top.get(k).map_or(y, |v| v.y);
+        let p = solver.point(k as u16, y, hint);
+        if let Some(slot) = row.get_mut(k) {
+            *slot = error(k, p.src);
+        }
+    };
+    // The coarse check at node a: Δ² of the errors at a − s, a and r = min(a + s, last)
+    // (s the coarse pitch; the row's last segment, L = r − a, may be shorter), scaled to
+    // the pitch: 2s·((e_r − e_a)·s − (e_a − e_l)·L) / (L (s + L)), which is
+    // e_r − 2e_a + e_l for L = s; compared without the division (|e| ≤ 2²⁸, s ≤ 16: below
+    // 2³⁵ in i64). `None` at the row's ends.
+    let coarse_curved = |row: &[[i32; 2]], a: usize| -> Option<bool> {
+        let s = CENTRE_COARSE;
+        if a < s || a >= last {
+            return None;
+        }
+        let r = (a + s).min(last);
+        let (l, m, e) = (node(row, a - s), node(row, a), node(row, r));
+        let tol = CENTRE_TOLERANCE;
+        Some(if r - a == s {
+            // |e| ≤ 2²⁸: the second difference is below 2³⁰.
+            (l[0] - 2 * m[0] + e[0]).abs() > tol || (l[1] - 2 * m[1] + e[1]).abs() > tol
+        } else {
+            let (s, len) = (s as i64, (r - a) as i64);
+            let d2 = |k: usize| {
+                let (l, m, e) = (l[k] as i64, m[k] as i64, e[k] as i64);
+                (2 * s * ((e - m) * s - (m - l) * len)).abs()
+            };
+            let bound = tol as i64 * len * (s + len);
+            d2(0) > bound || d2(1) > bound
+        })
+    };
+    // A coarse segment is linear when neither end's check fails and one of them at least
+    // is defined (a row too short for any would otherwise pass unchecked: it is refined
+    // and checked at the fine pitch, as every segment was before the coarse one).
+    let coarse = |row: &[[i32; 2]], a: usize, b: usize| {
+        let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
+        match (coarse_curved(row, a), coarse_curved(row, b)) {
+            (Some(true), _) | (_, Some(true)) | (None, None) => false,
+            _ => small(node(row, a)) && small(node(row, b)),
+        }
+    };
+    // Pass 1, the coarse segments: linear, or their middle solved; bit j of `refined`
+    // records coarse segment j's failure for pass 2 (beyond 64 segments, a row of more
+    // than 1024 centres, pass 2 takes the decision again: it reads only the coarse
+    // nodes, which neither pass writes).
+    let mut refined = 0u64;
+    let mut a = 0usize;
+    let mut j = 0usize;
+    while a < last {
+        let b = (a + CENTRE_COARSE).min(last);
+        if coarse(row, a, b) {
+            fill(row, a, b);
+        } else {
+            if j < 64 {
+                refined |= 1 << j;
+            }
+            if b - a > CENTRE_STEP {
+                solve(row, a + CENTRE_STEP);
             }
         }
         a = b;
+        j += 1;
+    }
+    // Pass 2, the halves of the failed coarse segments at the fine pitch (every fine
+    // node's error is known now: solved, or on a linear coarse segment).
+    let mut a = 0usize;
+    let mut j = 0usize;
+    while a < last {
+        let b = (a + CENTRE_COARSE).min(last);
+        let failed = if j < 64 {
+            refined >> j & 1 != 0
+        } else {
+            !coarse(row, a, b)
+        };
+        if failed {
+            let mut c = a;
+            while c < b {
+                let d = (c + CENTRE_STEP).min(b);
+                if linear(row, c, d, CENTRE_STEP) {
+                    fill(row, c, d);
+                } else {
+                    for k in c + 1..d {
+                        solve(row, k);
+                    }
+                }
+                c = d;
+            }
+        }
+        a = b;
+        j += 1;
     }
 }
 
