@@ -667,7 +667,16 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
             error: None,
         };
         let (mut v, mut c) = (exact(0, vertex_walks(grid)), exact(cell / 2, CENTRE_WALKS));
-        let stats = build(grid, warp.camera, out, stride, scratch, &mut v, &mut c)?;
+        let (centres, levels) = (&mut c, CENTRE_LEVELS);
+        let stats = build(
+            grid,
+            warp.camera,
+            out,
+            stride,
+            scratch,
+            &mut v,
+            (centres, levels),
+        )?;
         return match v.error.or(c.error) {
             Some(e) => Err(e),
             None => Ok(stats),
@@ -692,12 +701,26 @@ pub fn build_on_knots<const K: usize>(
     // The grid is ≤ 16384 px: its positions fit i32 in Px.
     let end = [(x_last as i32) << PX_FRAC, (y_last as i32) << PX_FRAC];
     // A pitch of 2 f_x or more is beyond the walker (cells of f/8 and more, a grid of a
-    // few vertices): the fast mesh then.
+    // few vertices): the fast mesh then. The centre rows take as many refinement levels
+    // as their walks' pitch allows (the coarsest, 32 cells, needs cells below f/16).
+    let centres = (1..=CENTRE_LEVELS).rev().find_map(|levels| {
+        let walks = centre_walks(levels);
+        let c = OnKnots::new(knots, [half, half], walks, cell, end).ok()?;
+        Some((c, levels))
+    });
     match (
         OnKnots::new(knots, [0, 0], vertex_walks(grid), cell, end),
-        OnKnots::new(knots, [half, half], CENTRE_WALKS, cell, end),
+        centres,
     ) {
-        (Ok(mut v), Ok(mut c)) => build(grid, knots.camera(), out, stride, scratch, &mut v, &mut c),
+        (Ok(mut v), Some((mut c, levels))) => build(
+            grid,
+            knots.camera(),
+            out,
+            stride,
+            scratch,
+            &mut v,
+            (&mut c, levels),
+        ),
         _ => super::fast::build_on_knots(knots, grid, out, stride, scratch),
     }
 }
@@ -709,13 +732,39 @@ fn vertex_walks(grid: MeshGrid) -> [Walk; LEVELS] {
     Lattice::of(grid.cols as usize, cell).map_or(CENTRE_WALKS, |l| l.walks())
 }
 
-/// The centre rows' walk: every [`CENTRE_COARSE`]th centre.
-const CENTRE_WALKS: [Walk; LEVELS] = [Walk {
-    first: 0,
-    pitch: CENTRE_COARSE as i32,
-}; LEVELS];
+/// The centre rows' walks with `levels` refinement levels (1 ≤ levels ≤
+/// [`CENTRE_LEVELS`]): 0 every (8·2^(levels − 1))th centre, j ≥ 1 the middles of the
+/// level-(levels − j) segments (with three levels: centres 32k, 16 + 32k, 8 + 16k).
+const fn centre_walks(levels: usize) -> [Walk; LEVELS] {
+    let levels = if levels == 0 {
+        1
+    } else if levels > CENTRE_LEVELS {
+        CENTRE_LEVELS
+    } else {
+        levels
+    };
+    let coarse = (CENTRE_STEP << (levels - 1)) as i32;
+    let mut w = [Walk {
+        first: 0,
+        pitch: coarse,
+    }; LEVELS];
+    let mut j = 1;
+    while j < LEVELS && j < levels {
+        let pitch = coarse >> (j - 1);
+        w[j] = Walk {
+            first: pitch / 2,
+            pitch,
+        };
+        j += 1;
+    }
+    w
+}
 
-/// The vertex rows, then the balancing with the centre rows.
+/// Any walks, for rows solved point by point.
+const CENTRE_WALKS: [Walk; LEVELS] = centre_walks(CENTRE_LEVELS);
+
+/// The vertex rows, then the balancing with the centre rows (their solver and its
+/// refinement levels, [`centre_walks`]).
 fn build(
     grid: MeshGrid,
     camera: &Camera,
@@ -723,7 +772,7 @@ fn build(
     stride: usize,
     scratch: &mut [[i32; 2]],
     vertices: &mut impl RowSolver,
-    centres: &mut impl RowSolver,
+    (centres, centre_levels): (&mut impl RowSolver, usize),
 ) -> Result<MeshStats, WarpError> {
     check_capacity(grid, out.len(), stride)?;
     let cell = (grid.cell as i32) << PX_FRAC;
@@ -742,7 +791,14 @@ fn build(
     }
     let half = cell / 2;
     balance_rows(grid, out, stride, scratch, |j, top, bottom, row| {
-        centre_errors(j as i32 * cell + half, top, bottom, row, centres);
+        centre_errors(
+            j as i32 * cell + half,
+            top,
+            bottom,
+            row,
+            centres,
+            centre_levels,
+        );
         Ok(())
     })?;
     Ok(stats)
@@ -754,10 +810,19 @@ fn build(
 /// cell) varies slowly along a row, more slowly than the source.
 pub const CENTRE_STEP: usize = 8;
 
-/// Centre nodes every 16th cell (and the last): the coarse segments.
-pub const CENTRE_COARSE: usize = 2 * CENTRE_STEP;
+/// Centre refinement levels: level L's segments span [`CENTRE_STEP`]·2^L centres
+/// (8, 16, 32); the top level's nodes ([`CENTRE_COARSE`]) are solved first.
+pub const CENTRE_LEVELS: usize = 3;
+
+/// Centre nodes every 32nd cell (and the last): the coarse segments.
+pub const CENTRE_COARSE: usize = CENTRE_STEP << (CENTRE_LEVELS - 1);
 // The linear fills of full segments shift by log2(2 · segment).
 const _: () = assert!(CENTRE_STEP.is_power_of_two());
+
+/// Fine steps (of [`CENTRE_STEP`] centres) whose acceptance by a coarser segment is
+/// recorded: rows up to 1024 centres. Beyond, the finer levels check (and fill) again
+/// what a coarser one accepted: more work, the same kind of result.
+const CENTRE_MASK_BITS: usize = 128;
 
 /// The largest second difference of the node errors around a segment (at its own
 /// pitch, coarse or fine) for which the errors between are interpolated linearly (Px
@@ -768,17 +833,18 @@ pub const CENTRE_TOLERANCE: i32 = 1 << (PX_FRAC - 8);
 
 /// Cell row errors: exact − bilinear (the mean of the corners `top`[i], [i + 1],
 /// `bottom`[i], [i + 1]) at the centres of row y, into `row`. Solved at every
-/// [`CENTRE_COARSE`]th centre and the last; a coarse segment is linear between its nodes
-/// unless the second difference of the node errors at either end exceeds
-/// [`CENTRE_TOLERANCE`] (or an error exceeds ±2²⁴ Px raw, 256 px); then its middle is
-/// solved and each half is linear or, failing the same check at the fine pitch
-/// [`CENTRE_STEP`], solved centre by centre.
+/// [`CENTRE_COARSE`]th centre and the last; level by level (32, 16 centres) a segment
+/// that no coarser one accepted is linear between its nodes unless the second
+/// difference of the node errors at either end exceeds [`CENTRE_TOLERANCE`] (or an
+/// error exceeds ±2²⁴ Px raw, 256 px); then its middle is solved. At the fine pitch
+/// [`CENTRE_STEP`] a segment failing the same check is solved centre by centre.
 fn centre_errors(
     y: i32,
     top: &[Vertex],
     bottom: &[Vertex],
     row: &mut [[i32; 2]],
     solver: &mut impl RowSolver,
+    levels: usize,
 ) {
     let n = row.len();
     let error = |i: usize, src: [i32; 2]| -> [i32; 2] {
@@ -787,12 +853,13 @@ fn centre_errors(
     let Some(last) = n.checked_sub(1) else {
         return;
     };
-    // The coarse nodes: every CENTRE_COARSEth centre, then the last.
+    // The coarse nodes: every `coarse_pitch`th centre, then the last.
+    let coarse_pitch = CENTRE_STEP << levels.clamp(1, CENTRE_LEVELS).saturating_sub(1);
     let mut hint = y;
     let mut c = 0u16;
     let mut i = 0usize;
     loop {
-        let p = if i == last && !i.is_multiple_of(CENTRE_COARSE) {
+        let p = if i == last && !i.is_multiple_of(coarse_pitch) {
             solver.point(i as u16, y, hint)
         } else {
             let p = solver.node(0, c, y, hint);
@@ -806,13 +873,15 @@ fn centre_errors(
         if i == last {
             break;
         }
-        i = (i + CENTRE_COARSE).min(last);
+        i = (i + coarse_pitch).min(last);
     }
     let node = |row: &[[i32; 2]], i: usize| row.get(i).copied().unwrap_or_default();
-    // Δ² at node a of pitch s (between a − s and a + s), per coordinate: uniform inside
-    // the row; at the ends and beside the last (shorter) segment it is not defined and
-    // counts as large only through the neighbouring interior nodes.
-    let curved = |row: &[[i32; 2]], a: usize, s: usize| -> bool {
+    let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
+    // The fine check: Δ² at node a (between a − 8 and a + 8), per coordinate: uniform
+    // inside the row; at the ends and beside the last (shorter) segment it is not defined
+    // and counts as large only through the neighbouring interior nodes.
+    let curved = |row: &[[i32; 2]], a: usize| -> bool {
+        let s = CENTRE_STEP;
         if a < s || a + s > last {
             return false;
         }
@@ -820,15 +889,46 @@ fn centre_errors(
         // |e| ≤ 2²⁸: the second difference is below 2³⁰.
         (0..2).any(|k| (l[k] - 2 * m[k] + r[k]).abs() > CENTRE_TOLERANCE)
     };
-    // Whether segment [a, b] of pitch s is linear: both ends' Δ² within the tolerance and
-    // both errors within ±2²⁴.
-    let linear = |row: &[[i32; 2]], a: usize, b: usize, s: usize| -> bool {
-        let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
-        !curved(row, a, s) && !curved(row, b, s) && small(node(row, a)) && small(node(row, b))
+    let linear = |row: &[[i32; 2]], a: usize, b: usize| -> bool {
+        !curved(row, a) && !curved(row, b) && small(node(row, a)) && small(node(row, b))
+    };
+    // The coarse check at node a of pitch s: Δ² of the errors at a − s, a and
+    // r = min(a + s, last) (the row's last segment, L = r − a, may be shorter), scaled
+    // to the pitch: 2s·((e_r − e_a)·s − (e_a − e_l)·L) / (L (s + L)), which is
+    // e_r − 2e_a + e_l for L = s; compared without the division (|e| ≤ 2²⁸, s ≤ 32:
+    // below 2³⁶ in i64). `None` at the row's ends.
+    let coarse_curved = |row: &[[i32; 2]], a: usize, s: usize| -> Option<bool> {
+        if a < s || a >= last {
+            return None;
+        }
+        let r = (a + s).min(last);
+        let (l, m, e) = (node(row, a - s), node(row, a), node(row, r));
+        let tol = CENTRE_TOLERANCE;
+        Some(if r - a == s {
+            (l[0] - 2 * m[0] + e[0]).abs() > tol || (l[1] - 2 * m[1] + e[1]).abs() > tol
+        } else {
+            let (s, len) = (s as i64, (r - a) as i64);
+            let d2 = |k: usize| {
+                let (l, m, e) = (l[k] as i64, m[k] as i64, e[k] as i64);
+                (2 * s * ((e - m) * s - (m - l) * len)).abs()
+            };
+            let bound = tol as i64 * len * (s + len);
+            d2(0) > bound || d2(1) > bound
+        })
+    };
+    // A coarse segment is linear when neither end's check fails and one of them at least
+    // is defined (a row too short for any would otherwise pass unchecked: it is refined
+    // and checked at the finer pitches).
+    let coarse = |row: &[[i32; 2]], a: usize, b: usize, s: usize| match (
+        coarse_curved(row, a, s),
+        coarse_curved(row, b, s),
+    ) {
+        (Some(true), _) | (_, Some(true)) | (None, None) => false,
+        _ => small(node(row, a)) && small(node(row, b)),
     };
     // The errors strictly between a and b: e_a + ⌊((e_b − e_a)·2t + len) / 2·len⌋, the
-    // numerator one add per centre (|e_b − e_a| < 2²⁵ and 2t < 2·len ≤ 32: below 2³⁰),
-    // the division a shift for a full segment (a power of two).
+    // numerator one add per centre (|e_b − e_a| < 2²⁵, 2t < 2·len ≤ 64 and len ≤ 32:
+    // below 2³¹), the division a shift for a full segment (a power of two).
     let fill = |row: &mut [[i32; 2]], a: usize, b: usize| {
         let (ea, eb) = (node(row, a), node(row, b));
         let len = (b - a) as i32;
@@ -851,100 +951,61 @@ fn centre_errors(
             }
         }
     };
-    // The vertex above a centre is half a cell away: its source row starts the band
-    // search of a centre solved on its own.
-    let mut solve = |row: &mut [[i32; 2]], k: usize| {
-        let hint = top.get(k).map_or(y, |v| v.y);
-        let p = solver.point(k as u16, y, hint);
-        if let Some(slot) = row.get_mut(k) {
-            *slot = error(k, p.src);
-        }
-    };
-    // The coarse check at node a: Δ² of the errors at a − s, a and r = min(a + s, last)
-    // (s the coarse pitch; the row's last segment, L = r − a, may be shorter), scaled to
-    // the pitch: 2s·((e_r − e_a)·s − (e_a − e_l)·L) / (L (s + L)), which is
-    // e_r − 2e_a + e_l for L = s; compared without the division (|e| ≤ 2²⁸, s ≤ 16: below
-    // 2³⁵ in i64). `None` at the row's ends.
-    let coarse_curved = |row: &[[i32; 2]], a: usize| -> Option<bool> {
-        let s = CENTRE_COARSE;
-        if a < s || a >= last {
-            return None;
-        }
-        let r = (a + s).min(last);
-        let (l, m, e) = (node(row, a - s), node(row, a), node(row, r));
-        let tol = CENTRE_TOLERANCE;
-        Some(if r - a == s {
-            // |e| ≤ 2²⁸: the second difference is below 2³⁰.
-            (l[0] - 2 * m[0] + e[0]).abs() > tol || (l[1] - 2 * m[1] + e[1]).abs() > tol
-        } else {
-            let (s, len) = (s as i64, (r - a) as i64);
-            let d2 = |k: usize| {
-                let (l, m, e) = (l[k] as i64, m[k] as i64, e[k] as i64);
-                (2 * s * ((e - m) * s - (m - l) * len)).abs()
-            };
-            let bound = tol as i64 * len * (s + len);
-            d2(0) > bound || d2(1) > bound
-        })
-    };
-    // A coarse segment is linear when neither end's check fails and one of them at least
-    // is defined (a row too short for any would otherwise pass unchecked: it is refined
-    // and checked at the fine pitch, as every segment was before the coarse one).
-    let coarse = |row: &[[i32; 2]], a: usize, b: usize| {
-        let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
-        match (coarse_curved(row, a), coarse_curved(row, b)) {
-            (Some(true), _) | (_, Some(true)) | (None, None) => false,
-            _ => small(node(row, a)) && small(node(row, b)),
-        }
-    };
-    // Pass 1, the coarse segments: linear, or their middle solved; bit j of `refined`
-    // records coarse segment j's failure for pass 2 (beyond 64 segments, a row of more
-    // than 1024 centres, pass 2 takes the decision again: it reads only the coarse
-    // nodes, which neither pass writes).
-    let mut refined = 0u64;
-    let mut a = 0usize;
-    let mut j = 0usize;
-    while a < last {
-        let b = (a + CENTRE_COARSE).min(last);
-        if coarse(row, a, b) {
-            fill(row, a, b);
-        } else {
-            if j < 64 {
-                refined |= 1 << j;
-            }
-            if b - a > CENTRE_STEP {
-                solve(row, a + CENTRE_STEP);
-            }
-        }
-        a = b;
-        j += 1;
-    }
-    // Pass 2, the halves of the failed coarse segments at the fine pitch (every fine
-    // node's error is known now: solved, or on a linear coarse segment).
-    let mut a = 0usize;
-    let mut j = 0usize;
-    while a < last {
-        let b = (a + CENTRE_COARSE).min(last);
-        let failed = if j < 64 {
-            refined >> j & 1 != 0
-        } else {
-            !coarse(row, a, b)
-        };
-        if failed {
-            let mut c = a;
-            while c < b {
-                let d = (c + CENTRE_STEP).min(b);
-                if linear(row, c, d, CENTRE_STEP) {
-                    fill(row, c, d);
-                } else {
-                    for k in c + 1..d {
-                        solve(row, k);
+    // Bit f: fine step f (centres 8f … 8f + 8) lies in a segment that a coarser level
+    // accepted.
+    let mut accepted = [0u32; CENTRE_MASK_BITS / 32];
+    let is_accepted =
+        |acc: &[u32], f: usize| acc.get(f / 32).is_some_and(|w| w >> (f % 32) & 1 != 0);
+    // The coarse levels: each segment linear (its fine steps marked), or its middle
+    // solved (every node of the next level is then known: solved, or on a linear
+    // segment).
+    for level in (1..levels.min(CENTRE_LEVELS)).rev() {
+        let s = CENTRE_STEP << level;
+        let mut a = 0usize;
+        while a < last {
+            let b = (a + s).min(last);
+            if !is_accepted(&accepted, a / CENTRE_STEP) {
+                if coarse(row, a, b, s) {
+                    fill(row, a, b);
+                    for f in a / CENTRE_STEP..b.div_ceil(CENTRE_STEP) {
+                        if let Some(w) = accepted.get_mut(f / 32) {
+                            *w |= 1 << (f % 32);
+                        }
+                    }
+                } else if b - a > s / 2 {
+                    // Its middle, on the level's walk of middles (consecutive ones
+                    // advance the walk's forms by one add).
+                    let m = a + s / 2;
+                    let hint = top.get(m).map_or(y, |v| v.y);
+                    let p = solver.node(levels - level, (a / s) as u16, y, hint);
+                    if let Some(slot) = row.get_mut(m) {
+                        *slot = error(m, p.src);
                     }
                 }
-                c = d;
+            }
+            a = b;
+        }
+    }
+    // The fine pitch: linear, or solved centre by centre.
+    let mut c = 0usize;
+    while c < last {
+        let d = (c + CENTRE_STEP).min(last);
+        if !is_accepted(&accepted, c / CENTRE_STEP) {
+            if linear(row, c, d) {
+                fill(row, c, d);
+            } else {
+                for k in c + 1..d {
+                    // The vertex above a centre is half a cell away: its source row
+                    // starts the band search of a centre solved on its own.
+                    let hint = top.get(k).map_or(y, |v| v.y);
+                    let p = solver.point(k as u16, y, hint);
+                    if let Some(slot) = row.get_mut(k) {
+                        *slot = error(k, p.src);
+                    }
+                }
             }
         }
-        a = b;
-        j += 1;
+        c = d;
     }
 }
 
