@@ -44,6 +44,10 @@ pub(crate) struct RowWalker<'k, 'a, const K: usize> {
     ny: i32,
     next: u16,
     forms: Forms,
+    /// The band whose increments `forms` holds (`usize::MAX`: none yet): fresh forms
+    /// take only their values, and the increments are made when a point is advanced
+    /// from (a single point or a band move's intermediate band needs none).
+    inc_band: usize,
 }
 
 impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
@@ -98,6 +102,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             ny: 0,
             next: u16::MAX,
             forms: Forms::default(),
+            inc_band: usize::MAX,
         })
     }
 
@@ -108,8 +113,19 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     #[inline(never)]
     fn forms_at(&mut self, k: usize, i: u16) {
         let nx = sat32(self.camera.ray(self.x0 + i as i32 * self.cell, 0)[0]);
-        self.knots
-            .forms_into(&mut self.forms, k, nx, self.ny, self.step);
+        self.knots.values_into(&mut self.forms, k, nx, self.ny);
+    }
+
+    /// The next point along the row: the forms one step on, with the current band's
+    /// increments (made now if the forms are fresh from another band).
+    #[inline(always)]
+    fn advance(&mut self) {
+        if self.inc_band != self.band {
+            self.knots
+                .increments_into(&mut self.forms, self.band, self.step);
+            self.inc_band = self.band;
+        }
+        self.forms.advance();
     }
 
     /// Point i of row y (Px raw). Consecutive calls along a row (i = 0, 1, …) advance
@@ -123,7 +139,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
             }
             self.forms_at(self.band, i);
         } else {
-            self.forms.advance();
+            self.advance();
         }
         let found = self.search(i);
         if i == 0 {
@@ -138,7 +154,7 @@ impl<'k, 'a, const K: usize> RowWalker<'k, 'a, K> {
     /// row's points (the sparse mesh's refinement nodes).
     pub(crate) fn point_near(&mut self, i: u16, y: i32, hint: i32) -> (KnotPoint, u32) {
         if i == self.next && y == self.y {
-            self.forms.advance();
+            self.advance();
         } else {
             self.y = y;
             self.ny = sat32(self.camera.ray(0, y)[1]);

@@ -234,22 +234,35 @@ impl<'a, const K: usize> Knots<'a, K> {
     /// the searches start at [`Self::band_of_row`] and move within the bands; a k beyond
     /// takes the last band's coefficients.
     pub(crate) fn forms_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32, step: i32) {
-        if let Some(c) = self.coef.get(k.min(self.len.saturating_sub(2))) {
-            *out = self.forms_of(c, nx, ny, step);
-        }
+        self.values_into(out, k, nx, ny);
+        self.increments_into(out, k, step);
     }
 
-    /// The forms of coefficients `c`.
+    /// The coefficients of band k (a k beyond the bands: the last band's).
     #[inline(always)]
-    fn forms_of(&self, c: &[[i32; 3]; 6], nx: i32, ny: i32, step: i32) -> Forms {
-        let one = 1i64 << 28;
-        Forms {
+    fn coef_of(&self, k: usize) -> Option<&[[i32; 3]; 6]> {
+        self.coef.get(k.min(self.len.saturating_sub(2)))
+    }
+
+    /// The forms' values of [`Self::forms_into`] alone (its increments left as they are:
+    /// a point that is not advanced from needs none).
+    pub(crate) fn values_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32) {
+        if let Some(c) = self.coef_of(k) {
+            let one = 1i64 << 28;
             // Q29 · Q28 = Q57; each product ≤ 2^62 and the constant term ≤ 2^59, so
             // a_x n_x + a_z (below 2^62 + 2^59) needs no check; the sum is a·n ≤ |a||n| <
             // 2^62 for a checked grid, and the one saturating add clamps anything beyond.
-            f: c.map(|a| (mul_i32(a[0], nx) + a[2] as i64 * one).saturating_add(mul_i32(a[1], ny))),
+            out.f = c
+                .map(|a| (mul_i32(a[0], nx) + a[2] as i64 * one).saturating_add(mul_i32(a[1], ny)));
+        }
+    }
+
+    /// The forms' increments of [`Self::forms_into`] alone: band k's for a step of n_x by
+    /// `step` (Q30).
+    pub(crate) fn increments_into(&self, out: &mut Forms, k: usize, step: i32) {
+        if let Some(c) = self.coef_of(k) {
             // Q29 · Q30 = Q59 → Q57 (below 2^61: the rounding add needs no check).
-            inc: c.map(|a| shr_round(mul_i32(a[0], step), 2)),
+            out.inc = c.map(|a| shr_round(mul_i32(a[0], step), 2));
         }
     }
 
