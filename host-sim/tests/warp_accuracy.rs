@@ -318,9 +318,10 @@ fn fast_mesh_against_the_exact_mapping() {
     assert!(fit_against_the_exact_mapping(MeshFit::Fast, false) < 1.0 / 16.0);
 }
 
-/// The sparse path (`MeshFit::Sparse`: every 4th point of a row solved on the knots, or
-/// exactly with a lens, checked cubics between, balanced), every case including the
-/// lens.
+/// The sparse path (`MeshFit::Sparse`: every 16th point of a row solved on the knots, or
+/// exactly with a lens, refined to every 8th and 4th where the check fails, checked
+/// cubics between; balanced with the centre errors refined from every 32nd centre),
+/// every case including the lens.
 #[test]
 fn sparse_mesh_against_the_exact_mapping() {
     assert!(fit_against_the_exact_mapping(MeshFit::Sparse, true) < 1.0 / 16.0);

@@ -194,9 +194,10 @@ pub enum MeshFit {
     /// [`Self::Fast`] solves it, refined to every 8th and 4th (then every vertex) only
     /// where the nodes' fourth difference says the cubic between them is not within
     /// 2⁻¹⁰ px, the others interpolated by the cubics (forward differences), then
-    /// balanced as [`Self::Balanced`] with the centre errors solved at every 8th centre
-    /// and linear between (checked the same way). With a lens the nodes are solved by the
-    /// exact iteration. Its error against the exact mapping is in docs/warp-accuracy.md.
+    /// balanced as [`Self::Balanced`] with the centre errors solved at every 32nd centre,
+    /// refined to every 16th and 8th where a second-difference check fails, and linear
+    /// between. With a lens the nodes are solved by the exact iteration. Its error
+    /// against the exact mapping is in docs/warp-accuracy.md.
     Sparse,
 }
 

@@ -50,10 +50,16 @@
 //! The balancing is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s: half the mean
 //! bilinear error at the centres of a vertex's cells. The centre *error* (exact − the
 //! mean of the cell's corners: the mapping's curvature over one cell) varies along a row
-//! more slowly than the source, so it is solved at every [`CENTRE_STEP`]th centre and
-//! the last, and linear between, unless the second difference of the node errors at
-//! either end of a segment exceeds [`CENTRE_TOLERANCE`] (the linear fill errs by |Δ²|/8):
-//! then the segment's centres are solved.
+//! more slowly than the source, so it is refined coarse to fine like the vertex nodes,
+//! with linear fills: solved at every [`CENTRE_COARSE`]th (32nd) centre and the last;
+//! a segment of 32, then 16 centres is linear unless the second difference of the node
+//! errors at either end, at the segment's own pitch, exceeds [`CENTRE_TOLERANCE`] (the
+//! linear fill of a smooth error then errs by |Δ²|/8, of a kink between the nodes by
+//! |Δ²|), or neither end has one (a short row); else its middle is solved. At every 8th
+//! centre ([`CENTRE_STEP`]) a failing segment has its centres solved. The middles of
+//! each level lie on a walk of their own, so that those of neighbouring failed segments
+//! advance the band forms by one add. Where the walks' pitch is 2 f_x or more (cells
+//! of f/16 and more) the centre rows take fewer levels.
 //!
 //! Measured against the exact mapping in docs/warp-accuracy.md (within 1/16 px on every
 //! case, the lens included). Cells above 512 px are solved point by point (above 128 px
@@ -496,7 +502,7 @@ impl Segment {
         // range) only the frame is looked at. x ∈ [−½, W − ½] px as one unsigned compare:
         // x + ½ (wrapping) ≤ W as u32 (a wrapped sum is negative, above W as u32).
         let half = 1i32 << (PX_FRAC - 1);
-        let [w, h] = [out.camera.width(), out.camera.height()].map(|d| (d as u32) << PX_FRAC);
+        let [w, h] = [out.camera.width(), out.camera.height()].map(|d| d << PX_FRAC);
         let inside = |v: i32, d: u32| v.wrapping_add(half) as u32 <= d;
         let mut valid = 0u32;
         for v in row.iter_mut() {
