@@ -194,9 +194,10 @@ pub enum MeshFit {
     /// [`Self::Fast`] solves it, refined to every 8th and 4th (then every vertex) only
     /// where the nodes' fourth difference says the cubic between them is not within
     /// 2⁻¹⁰ px, the others interpolated by the cubics (forward differences), then
-    /// balanced as [`Self::Balanced`] with the centre errors solved at every 8th centre
-    /// and linear between (checked the same way). With a lens the nodes are solved by the
-    /// exact iteration. Its error against the exact mapping is in docs/warp-accuracy.md.
+    /// balanced as [`Self::Balanced`] with the centre errors solved at every 32nd centre,
+    /// refined to every 16th and 8th where a second-difference check fails, and linear
+    /// between. With a lens the nodes are solved by the exact iteration. Its error
+    /// against the exact mapping is in docs/warp-accuracy.md.
     Sparse,
 }
 
@@ -398,18 +399,19 @@ pub(crate) fn balance_rows(
             v.x = v.x.saturating_add(div(s[0]));
             v.y = v.y.saturating_add(div(s[1]));
         };
-        let mut left: Option<[i32; 2]> = None;
-        for (i, v) in row.iter_mut().enumerate() {
-            let c = match (a.get(i), b.get(i)) {
-                (Some(p), Some(q)) => Some([p[0] + q[0], p[1] + q[1]]),
-                _ => None,
-            };
-            match (left, c) {
-                (Some(l), Some(r)) => add(v, [l[0] + r[0], l[1] + r[1]], 3),
-                (Some(e), None) | (None, Some(e)) => add(v, e, 2),
-                (None, None) => {}
+        // The first vertex (one cell column), the inner ones (two), the last (one): a and
+        // b hold cols − 1 cells each, so the inner vertices pair with the cells after the
+        // first.
+        let mut cells = a.iter().zip(b).map(|(p, q)| [p[0] + q[0], p[1] + q[1]]);
+        if let (Some(mut left), Some((first, rest))) = (cells.next(), row.split_first_mut()) {
+            add(first, left, 2);
+            if let Some((last, inner)) = rest.split_last_mut() {
+                for (v, c) in inner.iter_mut().zip(cells) {
+                    add(v, [left[0] + c[0], left[1] + c[1]], 3);
+                    left = c;
+                }
+                add(last, left, 2);
             }
-            left = c;
         }
         core::mem::swap(&mut prev, &mut cur);
     }

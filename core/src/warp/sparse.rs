@@ -50,10 +50,16 @@
 //! The balancing is [`MeshFit::Balanced`](super::MeshFit::Balanced)'s: half the mean
 //! bilinear error at the centres of a vertex's cells. The centre *error* (exact − the
 //! mean of the cell's corners: the mapping's curvature over one cell) varies along a row
-//! more slowly than the source, so it is solved at every [`CENTRE_STEP`]th centre and
-//! the last, and linear between, unless the second difference of the node errors at
-//! either end of a segment exceeds [`CENTRE_TOLERANCE`] (the linear fill errs by |Δ²|/8):
-//! then the segment's centres are solved.
+//! more slowly than the source, so it is refined coarse to fine like the vertex nodes,
+//! with linear fills: solved at every [`CENTRE_COARSE`]th (32nd) centre and the last;
+//! a segment of 32, then 16 centres is linear unless the second difference of the node
+//! errors at either end, at the segment's own pitch, exceeds [`CENTRE_TOLERANCE`] (the
+//! linear fill of a smooth error then errs by |Δ²|/8, of a kink between the nodes by
+//! |Δ²|), or neither end has one (a short row); else its middle is solved. At every 8th
+//! centre ([`CENTRE_STEP`]) a failing segment has its centres solved. The middles of
+//! each level lie on a walk of their own, so that those of neighbouring failed segments
+//! advance the band forms by one add. Where the walks' pitch is 2 f_x or more (cells
+//! of f/16 and more) the centre rows take fewer levels.
 //!
 //! Measured against the exact mapping in docs/warp-accuracy.md (within 1/16 px on every
 //! case, the lens included). Cells above 512 px are solved point by point (above 128 px
@@ -454,13 +460,18 @@ impl Segment {
                     + mul_i32(w[3], self.d[3][k])
             })
         };
-        // One coordinate's values Q/2N³, point after point: Q and its differences one
-        // step on (three adds). |Q/2N³| is the cubic of differences below 2²⁵ (Lebesgue
-        // constant < 2): it fits i32. One coordinate at a time keeps the state in
-        // registers.
-        let walk = |k: usize| {
+        // One coordinate's values Q/2N³ + c, point after point: Q and its differences one
+        // step on (three adds). The affine part c + m·g (the middle node's coordinate and,
+        // for x, the output step g = cell from the middle node) rides in the differences:
+        // Q(0) + 2N³·c and Δ¹ + 2N³·g, so that ⌊(Q(m) + 2N³(c + m g)) / 2N³⌋ =
+        // ⌊Q(m) / 2N³⌋ + c + m g exactly. The sum stays inside i32: |c| < 2²⁹ (a bounded
+        // node), |lin + m g| ≤ 3 pitches < 2²⁹ and |Q/2N³| < 2²⁶ (differences below 2²⁵,
+        // Lebesgue constant < 2), so the former saturating adds never acted and the
+        // values are the same. One coordinate at a time keeps the state in registers.
+        let walk = |k: usize, c: i64, g: i64| {
             let [mut q0, mut q1, mut q2, q3] = start(k);
-            q0 += n * n * n;
+            q0 += n * n * n + (c << sh);
+            q1 += g << sh;
             move || {
                 q0 += q1;
                 q1 += q2;
@@ -468,19 +479,14 @@ impl Segment {
                 (q0 >> sh) as i32
             }
         };
-        let (mut next_x, mut next_y) = (walk(0), walk(1));
-        // x less its output step from the middle node, which the points add back.
-        let mut lin = self.lin;
         let [mx, my] = self.mid;
-        let mut step_x = move || {
-            lin = lin.wrapping_add(self.cell);
-            mx.saturating_add(lin.saturating_add(next_x()))
-        };
+        let mut step_x = walk(0, mx as i64 + self.lin as i64, self.cell as i64);
+        let mut next_y = walk(1, my as i64, 0);
         // Points before the row (i₀ < 0, the row's first segments): only its lattice
         // nodes are kept, for the finer windows.
         let mut m = 1;
         while m < n && self.base + m < 0 {
-            let src = [step_x(), my.saturating_add(next_y())];
+            let src = [step_x(), next_y()];
             nodes.before_node(self.base + m, src);
             m += 1;
         }
@@ -493,16 +499,17 @@ impl Segment {
             v.x = step_x();
         }
         // Camera::contains with the bounds hoisted: between usable nodes (converged, in
-        // range) only the frame is looked at.
+        // range) only the frame is looked at. x ∈ [−½, W − ½] px as one unsigned compare:
+        // x + ½ (wrapping) ≤ W as u32 (a wrapped sum is negative, above W as u32).
         let half = 1i32 << (PX_FRAC - 1);
-        let [w, h] =
-            [out.camera.width(), out.camera.height()].map(|d| ((d as i32) << PX_FRAC) - half);
+        let [w, h] = [out.camera.width(), out.camera.height()].map(|d| d << PX_FRAC);
+        let inside = |v: i32, d: u32| v.wrapping_add(half) as u32 <= d;
         let mut valid = 0u32;
         for v in row.iter_mut() {
-            v.y = my.saturating_add(next_y());
-            let inside = v.x >= -half && v.x <= w && v.y >= -half && v.y <= h;
-            valid += inside as u32;
-            v.status = if inside {
+            v.y = next_y();
+            let ok = inside(v.x, w) & inside(v.y, h);
+            valid += ok as u32;
+            v.status = if ok {
                 VertexStatus::Valid
             } else {
                 VertexStatus::OutsideFrame
@@ -666,7 +673,16 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
             error: None,
         };
         let (mut v, mut c) = (exact(0, vertex_walks(grid)), exact(cell / 2, CENTRE_WALKS));
-        let stats = build(grid, warp.camera, out, stride, scratch, &mut v, &mut c)?;
+        let (centres, levels) = (&mut c, CENTRE_LEVELS);
+        let stats = build(
+            grid,
+            warp.camera,
+            out,
+            stride,
+            scratch,
+            &mut v,
+            (centres, levels),
+        )?;
         return match v.error.or(c.error) {
             Some(e) => Err(e),
             None => Ok(stats),
@@ -691,12 +707,26 @@ pub fn build_on_knots<const K: usize>(
     // The grid is ≤ 16384 px: its positions fit i32 in Px.
     let end = [(x_last as i32) << PX_FRAC, (y_last as i32) << PX_FRAC];
     // A pitch of 2 f_x or more is beyond the walker (cells of f/8 and more, a grid of a
-    // few vertices): the fast mesh then.
+    // few vertices): the fast mesh then. The centre rows take as many refinement levels
+    // as their walks' pitch allows (the coarsest, 32 cells, needs cells below f/16).
+    let centres = (1..=CENTRE_LEVELS).rev().find_map(|levels| {
+        let walks = centre_walks(levels);
+        let c = OnKnots::new(knots, [half, half], walks, cell, end).ok()?;
+        Some((c, levels))
+    });
     match (
         OnKnots::new(knots, [0, 0], vertex_walks(grid), cell, end),
-        OnKnots::new(knots, [half, half], CENTRE_WALKS, cell, end),
+        centres,
     ) {
-        (Ok(mut v), Ok(mut c)) => build(grid, knots.camera(), out, stride, scratch, &mut v, &mut c),
+        (Ok(mut v), Some((mut c, levels))) => build(
+            grid,
+            knots.camera(),
+            out,
+            stride,
+            scratch,
+            &mut v,
+            (&mut c, levels),
+        ),
         _ => super::fast::build_on_knots(knots, grid, out, stride, scratch),
     }
 }
@@ -708,13 +738,39 @@ fn vertex_walks(grid: MeshGrid) -> [Walk; LEVELS] {
     Lattice::of(grid.cols as usize, cell).map_or(CENTRE_WALKS, |l| l.walks())
 }
 
-/// The centre rows' walk: every [`CENTRE_STEP`]th centre.
-const CENTRE_WALKS: [Walk; LEVELS] = [Walk {
-    first: 0,
-    pitch: CENTRE_STEP as i32,
-}; LEVELS];
+/// The centre rows' walks with `levels` refinement levels (1 ≤ levels ≤
+/// [`CENTRE_LEVELS`]): 0 every (8·2^(levels − 1))th centre, j ≥ 1 the middles of the
+/// level-(levels − j) segments (with three levels: centres 32k, 16 + 32k, 8 + 16k).
+const fn centre_walks(levels: usize) -> [Walk; LEVELS] {
+    let levels = if levels == 0 {
+        1
+    } else if levels > CENTRE_LEVELS {
+        CENTRE_LEVELS
+    } else {
+        levels
+    };
+    let coarse = (CENTRE_STEP << (levels - 1)) as i32;
+    let mut w = [Walk {
+        first: 0,
+        pitch: coarse,
+    }; LEVELS];
+    let mut j = 1;
+    while j < LEVELS && j < levels {
+        let pitch = coarse >> (j - 1);
+        w[j] = Walk {
+            first: pitch / 2,
+            pitch,
+        };
+        j += 1;
+    }
+    w
+}
 
-/// The vertex rows, then the balancing with the centre rows.
+/// Any walks, for rows solved point by point.
+const CENTRE_WALKS: [Walk; LEVELS] = centre_walks(CENTRE_LEVELS);
+
+/// The vertex rows, then the balancing with the centre rows (their solver and its
+/// refinement levels, [`centre_walks`]).
 fn build(
     grid: MeshGrid,
     camera: &Camera,
@@ -722,7 +778,7 @@ fn build(
     stride: usize,
     scratch: &mut [[i32; 2]],
     vertices: &mut impl RowSolver,
-    centres: &mut impl RowSolver,
+    (centres, centre_levels): (&mut impl RowSolver, usize),
 ) -> Result<MeshStats, WarpError> {
     check_capacity(grid, out.len(), stride)?;
     let cell = (grid.cell as i32) << PX_FRAC;
@@ -741,34 +797,60 @@ fn build(
     }
     let half = cell / 2;
     balance_rows(grid, out, stride, scratch, |j, top, bottom, row| {
-        centre_errors(j as i32 * cell + half, top, bottom, row, centres);
+        centre_errors(
+            j as i32 * cell + half,
+            top,
+            bottom,
+            row,
+            centres,
+            centre_levels,
+        );
         Ok(())
     })?;
     Ok(stats)
 }
 
-/// Centre nodes every 8th cell: the centre *error* (exact − bilinear, the curvature of
-/// the mapping over a cell) varies slowly along a row, more slowly than the source.
+/// The fine centre pitch: where a coarse segment ([`CENTRE_COARSE`]) fails its check,
+/// its middle is solved and its two halves, [`CENTRE_STEP`] centres each, are checked the
+/// same way; the centre *error* (exact − bilinear, the curvature of the mapping over a
+/// cell) varies slowly along a row, more slowly than the source.
 pub const CENTRE_STEP: usize = 8;
-// The linear fill shifts by log2(2 · CENTRE_STEP).
+
+/// Centre refinement levels: level L's segments span [`CENTRE_STEP`]·2^L centres
+/// (8, 16, 32); the top level's nodes ([`CENTRE_COARSE`]) are solved first.
+pub const CENTRE_LEVELS: usize = 3;
+
+/// Centre nodes every 32nd cell (and the last): the coarse segments.
+pub const CENTRE_COARSE: usize = CENTRE_STEP << (CENTRE_LEVELS - 1);
+// The linear fills of full segments shift by log2(2 · segment).
 const _: () = assert!(CENTRE_STEP.is_power_of_two());
 
-/// The largest second difference of the node errors around a segment for which the
-/// errors between are interpolated linearly (Px raw, 2⁻⁸ px: the linear interpolation
-/// then errs by at most |Δ²|/8 = 2⁻¹¹ px in a centre error, half of it in a vertex).
+/// Fine steps (of [`CENTRE_STEP`] centres) whose acceptance by a coarser segment is
+/// recorded: rows up to 1024 centres. Beyond, the finer levels check (and fill) again
+/// what a coarser one accepted: more work, the same kind of result.
+const CENTRE_MASK_BITS: usize = 128;
+
+/// The largest second difference of the node errors around a segment (at its own
+/// pitch, coarse or fine) for which the errors between are interpolated linearly (Px
+/// raw, 2⁻⁸ px: the linear interpolation of a smooth error then errs by at most
+/// |Δ²|/8 = 2⁻¹¹ px in a centre error, half of it in a vertex; a kink between the nodes
+/// by at most |Δ²|).
 pub const CENTRE_TOLERANCE: i32 = 1 << (PX_FRAC - 8);
 
 /// Cell row errors: exact − bilinear (the mean of the corners `top`[i], [i + 1],
 /// `bottom`[i], [i + 1]) at the centres of row y, into `row`. Solved at every
-/// [`CENTRE_STEP`]th centre and the last; between two nodes linear, unless the second
-/// difference of the node errors at either end exceeds [`CENTRE_TOLERANCE`] (or an error
-/// exceeds ±2²⁴ Px raw, 256 px), when the centres between are solved.
+/// [`CENTRE_COARSE`]th centre and the last; level by level (32, 16 centres) a segment
+/// that no coarser one accepted is linear between its nodes unless the second
+/// difference of the node errors at either end exceeds [`CENTRE_TOLERANCE`] (or an
+/// error exceeds ±2²⁴ Px raw, 256 px); then its middle is solved. At the fine pitch
+/// [`CENTRE_STEP`] a segment failing the same check is solved centre by centre.
 fn centre_errors(
     y: i32,
     top: &[Vertex],
     bottom: &[Vertex],
     row: &mut [[i32; 2]],
     solver: &mut impl RowSolver,
+    levels: usize,
 ) {
     let n = row.len();
     let error = |i: usize, src: [i32; 2]| -> [i32; 2] {
@@ -777,12 +859,13 @@ fn centre_errors(
     let Some(last) = n.checked_sub(1) else {
         return;
     };
-    // The nodes: every CENTRE_STEPth centre, then the last.
+    // The coarse nodes: every `coarse_pitch`th centre, then the last.
+    let coarse_pitch = CENTRE_STEP << levels.clamp(1, CENTRE_LEVELS).saturating_sub(1);
     let mut hint = y;
     let mut c = 0u16;
     let mut i = 0usize;
     loop {
-        let p = if i == last && !i.is_multiple_of(CENTRE_STEP) {
+        let p = if i == last && !i.is_multiple_of(coarse_pitch) {
             solver.point(i as u16, y, hint)
         } else {
             let p = solver.node(0, c, y, hint);
@@ -796,63 +879,139 @@ fn centre_errors(
         if i == last {
             break;
         }
-        i = (i + CENTRE_STEP).min(last);
+        i = (i + coarse_pitch).min(last);
     }
     let node = |row: &[[i32; 2]], i: usize| row.get(i).copied().unwrap_or_default();
-    // Δ² at node a (between its neighbours a − s and a + s'), per coordinate: uniform
-    // inside the row; at the ends and beside the last (shorter) segment it is not
-    // defined and counts as large only through the neighbouring interior nodes.
+    let small = |e: [i32; 2]| e[0].abs() < 1 << 24 && e[1].abs() < 1 << 24;
+    // The fine check: Δ² at node a (between a − 8 and a + 8), per coordinate: uniform
+    // inside the row; at the ends and beside the last (shorter) segment it is not defined
+    // and counts as large only through the neighbouring interior nodes.
     let curved = |row: &[[i32; 2]], a: usize| -> bool {
-        if a == 0 || a + CENTRE_STEP > last {
+        let s = CENTRE_STEP;
+        if a < s || a + s > last {
             return false;
         }
-        let (l, m, r) = (
-            node(row, a - CENTRE_STEP),
-            node(row, a),
-            node(row, a + CENTRE_STEP),
-        );
+        let (l, m, r) = (node(row, a - s), node(row, a), node(row, a + s));
         // |e| ≤ 2²⁸: the second difference is below 2³⁰.
         (0..2).any(|k| (l[k] - 2 * m[k] + r[k]).abs() > CENTRE_TOLERANCE)
     };
-    let mut a = 0usize;
-    while a < last {
-        let b = (a + CENTRE_STEP).min(last);
-        let (ea, eb) = (node(row, a), node(row, b));
-        let small = |v: i32| v.abs() < 1 << 24;
-        let linear = !curved(row, a)
-            && !curved(row, b)
-            && small(ea[0])
-            && small(ea[1])
-            && small(eb[0])
-            && small(eb[1]);
-        for k in a + 1..b {
-            let e = if linear {
-                // e_a + (e_b − e_a)·(k − a)/(b − a), rounded: |e_b − e_a| < 2²⁵, and
-                // 2·(k − a) < 16: the product is below 2²⁹.
-                let t = (k - a) as i32;
-                let len = (b - a) as i32;
-                let lerp = |u: i32, v: i32| {
-                    let num = (v - u) * t * 2 + len;
-                    // A full segment divides by a power of two: a shift (floored).
-                    u + if len == CENTRE_STEP as i32 {
-                        num >> (CENTRE_STEP.trailing_zeros() + 1)
-                    } else {
-                        num.div_euclid(2 * len)
-                    }
-                };
-                [lerp(ea[0], eb[0]), lerp(ea[1], eb[1])]
-            } else {
-                // The vertex above the centre is half a cell away: its source row
-                // starts the band search.
-                let hint = top.get(k).map_or(y, |v| v.y);
-                let p = solver.point(k as u16, y, hint);
-                error(k, p.src)
+    let linear = |row: &[[i32; 2]], a: usize, b: usize| -> bool {
+        !curved(row, a) && !curved(row, b) && small(node(row, a)) && small(node(row, b))
+    };
+    // The coarse check at node a of pitch s: Δ² of the errors at a − s, a and
+    // r = min(a + s, last) (the row's last segment, L = r − a, may be shorter), scaled
+    // to the pitch: 2s·((e_r − e_a)·s − (e_a − e_l)·L) / (L (s + L)), which is
+    // e_r − 2e_a + e_l for L = s; compared without the division (|e| ≤ 2²⁸, s ≤ 32:
+    // below 2³⁶ in i64). `None` at the row's ends.
+    let coarse_curved = |row: &[[i32; 2]], a: usize, s: usize| -> Option<bool> {
+        if a < s || a >= last {
+            return None;
+        }
+        let r = (a + s).min(last);
+        let (l, m, e) = (node(row, a - s), node(row, a), node(row, r));
+        let tol = CENTRE_TOLERANCE;
+        Some(if r - a == s {
+            (l[0] - 2 * m[0] + e[0]).abs() > tol || (l[1] - 2 * m[1] + e[1]).abs() > tol
+        } else {
+            let (s, len) = (s as i64, (r - a) as i64);
+            let d2 = |k: usize| {
+                let (l, m, e) = (l[k] as i64, m[k] as i64, e[k] as i64);
+                (2 * s * ((e - m) * s - (m - l) * len)).abs()
             };
-            if let Some(slot) = row.get_mut(k) {
-                *slot = e;
+            let bound = tol as i64 * len * (s + len);
+            d2(0) > bound || d2(1) > bound
+        })
+    };
+    // A coarse segment is linear when neither end's check fails and one of them at least
+    // is defined (a row too short for any would otherwise pass unchecked: it is refined
+    // and checked at the finer pitches).
+    let coarse = |row: &[[i32; 2]], a: usize, b: usize, s: usize| match (
+        coarse_curved(row, a, s),
+        coarse_curved(row, b, s),
+    ) {
+        (Some(true), _) | (_, Some(true)) | (None, None) => false,
+        _ => small(node(row, a)) && small(node(row, b)),
+    };
+    // The errors strictly between a and b: e_a + ⌊((e_b − e_a)·2t + len) / 2·len⌋, the
+    // numerator one add per centre (|e_b − e_a| < 2²⁵, 2t < 2·len ≤ 64 and len ≤ 32:
+    // below 2³¹), the division a shift for a full segment (a power of two).
+    let fill = |row: &mut [[i32; 2]], a: usize, b: usize| {
+        let (ea, eb) = (node(row, a), node(row, b));
+        let len = (b - a) as i32;
+        let d = [2 * (eb[0] - ea[0]), 2 * (eb[1] - ea[1])];
+        let mut num = [len, len];
+        let slots = row.get_mut(a + 1..b).unwrap_or_default();
+        if (len as u32).is_power_of_two() {
+            let sh = len.trailing_zeros() + 1;
+            for slot in slots {
+                num = [num[0] + d[0], num[1] + d[1]];
+                *slot = [ea[0] + (num[0] >> sh), ea[1] + (num[1] >> sh)];
+            }
+        } else {
+            for slot in slots {
+                num = [num[0] + d[0], num[1] + d[1]];
+                *slot = [
+                    ea[0] + num[0].div_euclid(2 * len),
+                    ea[1] + num[1].div_euclid(2 * len),
+                ];
             }
         }
-        a = b;
+    };
+    // Bit f: fine step f (centres 8f … 8f + 8) lies in a segment that a coarser level
+    // accepted.
+    let mut accepted = [0u32; CENTRE_MASK_BITS / 32];
+    let is_accepted =
+        |acc: &[u32], f: usize| acc.get(f / 32).is_some_and(|w| w >> (f % 32) & 1 != 0);
+    // The coarse levels: each segment linear (its fine steps marked), or its middle
+    // solved (every node of the next level is then known: solved, or on a linear
+    // segment).
+    for level in (1..levels.min(CENTRE_LEVELS)).rev() {
+        let s = CENTRE_STEP << level;
+        let mut a = 0usize;
+        while a < last {
+            let b = (a + s).min(last);
+            if !is_accepted(&accepted, a / CENTRE_STEP) {
+                if coarse(row, a, b, s) {
+                    fill(row, a, b);
+                    for f in a / CENTRE_STEP..b.div_ceil(CENTRE_STEP) {
+                        if let Some(w) = accepted.get_mut(f / 32) {
+                            *w |= 1 << (f % 32);
+                        }
+                    }
+                } else if b - a > s / 2 {
+                    // Its middle, on the level's walk of middles (consecutive ones
+                    // advance the walk's forms by one add).
+                    let m = a + s / 2;
+                    let hint = top.get(m).map_or(y, |v| v.y);
+                    let p = solver.node(levels - level, (a / s) as u16, y, hint);
+                    if let Some(slot) = row.get_mut(m) {
+                        *slot = error(m, p.src);
+                    }
+                }
+            }
+            a = b;
+        }
+    }
+    // The fine pitch: linear, or solved centre by centre.
+    let mut c = 0usize;
+    while c < last {
+        let d = (c + CENTRE_STEP).min(last);
+        if !is_accepted(&accepted, c / CENTRE_STEP) {
+            if linear(row, c, d) {
+                fill(row, c, d);
+            } else {
+                for k in c + 1..d {
+                    // The vertex above a centre is half a cell away: its source row
+                    // starts the band search of a centre solved on its own.
+                    let hint = top.get(k).map_or(y, |v| v.y);
+                    let p = solver.point(k as u16, y, hint);
+                    if let Some(slot) = row.get_mut(k) {
+                        *slot = error(k, p.src);
+                    }
+                }
+            }
+        }
+        c = d;
     }
 }
 
