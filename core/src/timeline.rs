@@ -8,6 +8,7 @@
 
 use heapless::HistoryBuf;
 
+use crate::math::recip::div_i64_u32;
 use crate::math::{Quat, Vec3, Q30};
 use crate::time::{Duration, Instant};
 
@@ -244,13 +245,10 @@ fn fraction(num: Duration, den: Duration) -> Q30 {
         d >>= 1;
     }
     let d = d.max(1);
-    // (n·2^30 + d/2) / d: below 2^62 / 1, a quotient of at most 2^30 + 1/2. On a 32-bit
-    // Cortex-M by the exact long division by the 32-bit d ([`div_u64_u32`]) instead of
-    // the compiler's 64-bit division call — the same value.
-    #[cfg(target_pointer_width = "64")]
-    let q = ((n << 30) + d / 2) / d;
-    #[cfg(not(target_pointer_width = "64"))]
-    let q = crate::math::recip::div_u64_u32(((n << 30) + d / 2) as u64, d as u32) as i64;
+    // (n·2^30 + d/2) / d: below 2^62, a quotient of at most 2^30 + 1/2, by a 32-bit d
+    // (`div_i64_u32`: on a Cortex-M the exact long division instead of the compiler's
+    // 64-bit division call — the same value).
+    let q = div_i64_u32((n << 30) + d / 2, d as u32);
     Q30::from_bits(q.clamp(0, 1 << 30) as i32)
 }
 

@@ -132,6 +132,29 @@ pub fn div_u64_u32(n: u64, d: u32) -> u64 {
     ((q1 << 16) | q0) as u64
 }
 
+/// n / d truncated toward zero — Rust's `/` — for 2³² ≤ d < 2⁶³ and |n / d| ≤ 2²⁷ (the
+/// short atan2's q = tan φ). One division on a 64-bit host; on a Cortex-M3/M4 the
+/// magnitude's [`div_u64_small_quotient`] with the sign put back (the compiler's 64-bit
+/// division took ~270 instructions per call there: `firmware/bench.sh`'s vqf_9d 7,412 →
+/// 7,078 per update); on Armv6-M the plain division, since without UDIV the reciprocal's
+/// seed is a call itself (measured 21,326 → 21,442 there). The same value everywhere.
+#[inline(always)]
+pub fn div_i64_small_quotient(n: i64, d: u64) -> i64 {
+    #[cfg(any(target_pointer_width = "64", armv6m))]
+    {
+        n / (d as i64).max(1)
+    }
+    #[cfg(all(not(target_pointer_width = "64"), not(armv6m)))]
+    {
+        let q = div_u64_small_quotient(n.unsigned_abs(), d) as i64;
+        if n < 0 {
+            q.wrapping_neg()
+        } else {
+            q
+        }
+    }
+}
+
 /// ⌊n / d⌋ exactly for d ≥ 2³² and a quotient of at most 2²⁷ (n < (d + 1)·2²⁷), without
 /// a 64-bit division: the short atan2's q = tan φ (`trig::atan2_q30_short`) on a
 /// Cortex-M3/M4, where `u64 / u64` is a call of the compiler's `u64_div_rem` (about 270

@@ -10,8 +10,7 @@
 //! [`atan2_norm_q30`] also returns the vector's length from the same steps.
 
 use super::q::mul_q30_round;
-#[cfg(all(not(target_pointer_width = "64"), not(armv6m)))]
-use super::recip::div_u64_small_quotient;
+use super::recip::div_i64_small_quotient;
 use super::wide::mul_u32;
 
 /// atan(2⁻ⁱ) in Q30 rad, i = 0…31.
@@ -188,24 +187,8 @@ fn short_steps(y: i32, x: i32) -> Option<(i64, i64, i32, u32)> {
         i += 1;
     }
     // q = tan φ, Q30, truncated towards zero (|q| < 2^25.1). x > 2³²: the `max` changes
-    // nothing and shows the compiler a divisor ≥ 1 (no zero or overflow path, no panic).
-    // On a 64-bit host one division instruction; on a Cortex-M3/M4 the exact quotient of
-    // |y|·2³⁰ by x from a 32-bit reciprocal (`recip::div_u64_small_quotient`, |q| < 2²⁷;
-    // the compiler's 64-bit division took ~270 instructions per call on an M4, this
-    // ~100: `firmware/bench.sh`'s vqf_9d 7,426 → 7,091) — the same value. Armv6-M keeps
-    // the compiler's division: without UDIV the reciprocal's seed is a call itself
-    // (measured 21,326 → 21,442 there).
-    #[cfg(any(target_pointer_width = "64", armv6m))]
-    let q = ((s.1 << 30) / s.0.max(1)) as i32;
-    #[cfg(all(not(target_pointer_width = "64"), not(armv6m)))]
-    let q = {
-        let a = div_u64_small_quotient(s.1.unsigned_abs() << 30, s.0.max(1) as u64) as i32;
-        if s.1 < 0 {
-            -a
-        } else {
-            a
-        }
-    };
+    // nothing and shows the divisor ≥ 1 (no zero or overflow path, no panic).
+    let q = div_i64_small_quotient(s.1 << 30, s.0.max(1) as u64) as i32;
     // Every product is of Q30 factors whose result fits i32 (the ranges below).
     let m = |a: i32, b: i32| mul_q30_round(a, b) as i32;
     let u = m(q, q);
@@ -233,10 +216,10 @@ fn short_steps(y: i32, x: i32) -> Option<(i64, i64, i32, u32)> {
 /// 2^59.3 fits i64.
 /// |q| < tan(S₆)·2³⁰ < 2^25.1, u = q² (Q30) < 2^20.2; every product below is of factors
 /// under 2³¹ (`mul_i32`: one instruction on a Cortex-M4, four MULS on the M0). The
-/// division is one instruction on a 64-bit host; on a Cortex-M3/M4 the exact quotient
-/// from a 32-bit reciprocal ([`div_u64_small_quotient`](super::recip::div_u64_small_quotient)),
-/// on Armv6-M the compiler's 64-bit division — the same quotient, so the same bits on
-/// every target.
+/// division is [`div_i64_small_quotient`]: one
+/// instruction on a 64-bit host, the exact quotient from a 32-bit reciprocal on a
+/// Cortex-M3/M4, the compiler's 64-bit division on Armv6-M — the same quotient, so the
+/// same bits on every target.
 pub fn atan2_q30_short(y: i32, x: i32) -> i64 {
     short_steps(y, x).map_or(0, |(angle, ..)| angle)
 }

@@ -224,18 +224,14 @@ impl<'a, const K: usize> Knots<'a, K> {
 
     /// The band's forms at normalised ray (n_x, n_y) (Q28), with increments for a step of
     /// n_x by `step` (Q30).
+    /// k is a band (k ≤ len − 2) for every caller: the searches start at
+    /// [`Self::band_of_row`] and move within the bands; a k beyond takes the last band's
+    /// coefficients.
     pub(crate) fn forms(&self, k: usize, nx: i32, ny: i32, step: i32) -> Forms {
         let mut f = Forms::default();
-        self.forms_into(&mut f, k, nx, ny, step);
+        self.values_into(&mut f, k, nx, ny);
+        self.increments_into(&mut f, k, step);
         f
-    }
-
-    /// [`Self::forms`] written into `out`. k is a band (k ≤ len − 2) for every caller:
-    /// the searches start at [`Self::band_of_row`] and move within the bands; a k beyond
-    /// takes the last band's coefficients.
-    pub(crate) fn forms_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32, step: i32) {
-        self.values_into(out, k, nx, ny);
-        self.increments_into(out, k, step);
     }
 
     /// The coefficients of band k (a k beyond the bands: the last band's).
@@ -244,7 +240,7 @@ impl<'a, const K: usize> Knots<'a, K> {
         self.coef.get(k.min(self.len.saturating_sub(2)))
     }
 
-    /// The forms' values of [`Self::forms_into`] alone (its increments left as they are:
+    /// The forms' values of [`Self::forms`] alone (its increments left as they are:
     /// a point that is not advanced from needs none).
     pub(crate) fn values_into(&self, out: &mut Forms, k: usize, nx: i32, ny: i32) {
         if let Some(c) = self.coef_of(k) {
@@ -257,7 +253,7 @@ impl<'a, const K: usize> Knots<'a, K> {
         }
     }
 
-    /// The forms' increments of [`Self::forms_into`] alone: band k's for a step of n_x by
+    /// The forms' increments of [`Self::forms`] alone: band k's for a step of n_x by
     /// `step` (Q30).
     pub(crate) fn increments_into(&self, out: &mut Forms, k: usize, step: i32) {
         if let Some(c) = self.coef_of(k) {

@@ -673,7 +673,6 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
             error: None,
         };
         let (mut v, mut c) = (exact(0, vertex_walks(grid)), exact(cell / 2, CENTRE_WALKS));
-        let (centres, levels) = (&mut c, CENTRE_LEVELS);
         let stats = build(
             grid,
             warp.camera,
@@ -681,7 +680,7 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
             stride,
             scratch,
             &mut v,
-            (centres, levels),
+            (&mut c, CENTRE_LEVELS),
         )?;
         return match v.error.or(c.error) {
             Some(e) => Err(e),
