@@ -344,6 +344,16 @@ mod tests {
         }
         for (n, d) in cases {
             assert_eq!(div_u64_small_quotient(n, d), n / d, "{n} / {d}");
+            // `div_i64_small_quotient`'s Cortex-M3/M4 form (the magnitude's quotient, the
+            // sign put back) against `/` on i64, and the host form itself.
+            if let (Ok(n), Ok(di)) = (i64::try_from(n), i64::try_from(d)) {
+                for n in [n, -n] {
+                    let q = div_u64_small_quotient(n.unsigned_abs(), d) as i64;
+                    let form = if n < 0 { q.wrapping_neg() } else { q };
+                    assert_eq!(form, n / di, "{n} / {d}");
+                    assert_eq!(div_i64_small_quotient(n, d), n / di);
+                }
+            }
         }
     }
 }
