@@ -5,7 +5,7 @@
 //! ```text
 //! timer_us ─TimerExtender32→ Instant ─┐
 //! counts (i16) ───────────────────────┴→ RawSample ─scaled()→ ImuSample
-//!     ─Calibration::apply→ camera axes ─→ gyro │ Mahony │ Madgwick (AnyFilter)
+//!     ─Calibration::apply→ camera axes ─→ gyro │ Mahony │ Madgwick │ VQF
 //! ```
 //!
 //! and then, because the stream's truth is known, each filter's tilt error: the angle
@@ -14,8 +14,11 @@
 
 use core::fmt;
 
-use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter};
-use gyrowarp_core::imu::{Calibration, RawSample};
+use gyrowarp_core::fusion::{
+    FilterKind, FusionParams, GyroIntegrator, Madgwick, MadgwickParams, Mahony, MahonyParams,
+    NoCorrection, OrientationFilter, Vqf,
+};
+use gyrowarp_core::imu::{Calibration, ImuSample, RawSample};
 use gyrowarp_core::math::trig::atan2_q30;
 use gyrowarp_core::math::{Quat, Rate, Vec3, Q30};
 use gyrowarp_core::time::{Instant, TimerExtender32};
@@ -172,14 +175,52 @@ impl fmt::Display for Verdict {
     }
 }
 
-/// The demo: stream, clock, calibration and the three filters.
+/// The filters of [`FilterKind::ALL`], each in its own type: an `[AnyFilter; 4]` would
+/// give every slot the largest variant's size (VQF's 1.2 KiB), and the micro:bit has
+/// 16 KiB of RAM.
+#[derive(Debug, Clone)]
+struct Filters {
+    gyro: GyroIntegrator,
+    mahony: Mahony,
+    madgwick: Madgwick,
+    vqf: Vqf,
+}
+
+impl Filters {
+    /// The filters of `AnyFilter::with_params` for each kind.
+    fn new(p: FusionParams) -> Self {
+        Self {
+            gyro: GyroIntegrator::new(p, NoCorrection),
+            mahony: Mahony::new(p, MahonyParams::default().into()),
+            madgwick: Madgwick::new(p, MadgwickParams::default().into()),
+            vqf: Vqf::with_fusion(p),
+        }
+    }
+
+    /// The filters in the order of [`FilterKind::ALL`] (a test checks the order).
+    fn all(&self) -> [&dyn OrientationFilter; FILTERS] {
+        [&self.gyro, &self.mahony, &self.madgwick, &self.vqf]
+    }
+
+    /// [`Filters::all`], mutable.
+    fn all_mut(&mut self) -> [&mut dyn OrientationFilter; FILTERS] {
+        [
+            &mut self.gyro,
+            &mut self.mahony,
+            &mut self.madgwick,
+            &mut self.vqf,
+        ]
+    }
+}
+
+/// The demo: stream, clock, calibration and the four filters.
 #[derive(Debug, Clone)]
 pub struct FusionDemo {
     config: DemoConfig,
     stream: ConingStream,
     clock: TimerExtender32,
     calibration: Calibration,
-    filters: [AnyFilter; FILTERS],
+    filters: Filters,
     tilt: [u32; FILTERS],
     max_tilt: [u32; FILTERS],
     rejected: [u32; FILTERS],
@@ -197,7 +238,7 @@ impl FusionDemo {
             // The IMU is mounted in camera axes without errors; a fitted model
             // (`Calibration::new`) would go here.
             calibration: Calibration::IDENTITY,
-            filters: FilterKind::ALL.map(|k| AnyFilter::new(k, config.rest_bias)),
+            filters: Filters::new(FusionParams::with_rest_bias(config.rest_bias)),
             tilt: [0; FILTERS],
             max_tilt: [0; FILTERS],
             rejected: [0; FILTERS],
@@ -218,9 +259,23 @@ impl FusionDemo {
 
     /// Processes one sample through every filter.
     pub fn step(&mut self) {
-        let Some(s) = self.stream.next() else {
+        let Some((imu, up)) = self.next_sample() else {
             return; // the stream is endless
         };
+        for (i, f) in self.filters.all_mut().into_iter().enumerate() {
+            if f.update(&imu).is_err() {
+                self.rejected[i] = self.rejected[i].saturating_add(1);
+            }
+            self.tilt[i] = tilt_arcsec(f.orientation(), up);
+            self.max_tilt[i] = self.max_tilt[i].max(self.tilt[i]);
+        }
+        self.samples += 1;
+    }
+
+    /// The next sample of the stream through the clock and the calibration, and the
+    /// true up direction with it.
+    fn next_sample(&mut self) -> Option<(ImuSample, Vec3<Q30>)> {
+        let s = self.stream.next()?;
         let p = self.stream.params();
         let raw = RawSample {
             t: self.clock.extend(s.timer_us),
@@ -229,16 +284,8 @@ impl FusionDemo {
             gyro_range: p.gyro_range,
             accel_range: p.accel_range,
         };
-        let imu = self.calibration.apply(&raw.scaled());
-        for (i, f) in self.filters.iter_mut().enumerate() {
-            if f.update(&imu).is_err() {
-                self.rejected[i] = self.rejected[i].saturating_add(1);
-            }
-            self.tilt[i] = tilt_arcsec(f.orientation(), s.up);
-            self.max_tilt[i] = self.max_tilt[i].max(self.tilt[i]);
-        }
-        self.samples += 1;
         self.t = raw.t;
+        Some((self.calibration.apply(&raw.scaled()), s.up))
     }
 
     /// Runs `report_every` samples and reports.
@@ -257,8 +304,8 @@ impl FusionDemo {
             timer_wraps: self.clock.wraps(),
             filters: core::array::from_fn(|i| FilterReport {
                 kind: FilterKind::ALL[i],
-                q: self.filters[i].orientation(),
-                gyro_bias: self.filters[i].gyro_bias(),
+                q: self.filters.all()[i].orientation(),
+                gyro_bias: self.filters.all()[i].gyro_bias(),
                 tilt_arcsec: self.tilt[i],
                 max_tilt_arcsec: self.max_tilt[i],
                 rejected: self.rejected[i],
@@ -333,6 +380,35 @@ pub fn tilt_arcsec(q: Quat, up: Vec3<Q30>) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gyrowarp_core::fusion::AnyFilter;
+
+    #[test]
+    fn the_filters_are_those_of_any_filter_in_kind_order() {
+        // Filters::all's order is FilterKind::ALL's, and each filter is AnyFilter's of
+        // its kind: the same orientation after the same samples.
+        assert_eq!(
+            FilterKind::ALL,
+            [
+                FilterKind::Gyro,
+                FilterKind::Mahony,
+                FilterKind::Madgwick,
+                FilterKind::Vqf
+            ]
+        );
+        let mut demo = FusionDemo::new(DemoConfig::default());
+        let mut any = FilterKind::ALL.map(|k| AnyFilter::new(k, DemoConfig::default().rest_bias));
+        let mut source = FusionDemo::new(DemoConfig::default());
+        for _ in 0..500 {
+            demo.step();
+            let (imu, _) = source.next_sample().unwrap();
+            for f in any.iter_mut() {
+                f.update(&imu).unwrap();
+            }
+        }
+        for (f, a) in demo.filters.all().iter().zip(&any) {
+            assert_eq!(f.orientation(), a.orientation());
+        }
+    }
 
     #[test]
     fn tilt_of_known_rotations() {

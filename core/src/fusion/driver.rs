@@ -109,6 +109,16 @@ pub struct FusionParams {
     pub gyro_sample: GyroSample,
 }
 
+impl FusionParams {
+    /// The defaults, with the online rest bias on or off.
+    pub fn with_rest_bias(rest_bias: bool) -> Self {
+        Self {
+            rest: rest_bias.then(RestParams::default),
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for FusionParams {
     fn default() -> Self {
         Self {

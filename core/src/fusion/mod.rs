@@ -134,36 +134,20 @@ impl AnyFilter {
     /// A filter of `kind` with default parameters; `rest_bias` turns the online bias
     /// estimator on.
     pub fn new(kind: FilterKind, rest_bias: bool) -> Self {
-        let p = FusionParams {
-            rest: if rest_bias {
-                Some(RestParams::default())
-            } else {
-                None
-            },
-            ..FusionParams::default()
-        };
-        Self::with_params(kind, p)
+        Self::with_params(kind, FusionParams::with_rest_bias(rest_bias))
     }
 
     /// A filter of `kind` with the shared parameters `p` and the filter's own defaults;
     /// `p.rest` on or off turns the online bias on or off (for VQF, its own rest and
     /// motion bias estimators).
     pub fn with_params(kind: FilterKind, p: FusionParams) -> Self {
-        let rest_bias = p.rest.is_some();
         match kind {
             FilterKind::Gyro => Self::Gyro(Fusion::new(p, NoCorrection)),
             FilterKind::Mahony => Self::Mahony(Fusion::new(p, MahonyParams::default().into())),
             FilterKind::Madgwick => {
                 Self::Madgwick(Fusion::new(p, MadgwickParams::default().into()))
             }
-            FilterKind::Vqf => Self::Vqf(Vqf::new(
-                p,
-                VqfParams {
-                    rest_bias,
-                    motion_bias: rest_bias,
-                    ..VqfParams::default()
-                },
-            )),
+            FilterKind::Vqf => Self::Vqf(Vqf::with_fusion(p)),
         }
     }
 }

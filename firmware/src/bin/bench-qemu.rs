@@ -28,6 +28,22 @@ use nalgebra::Vector3;
 /// Empty regions measured to calibrate the marker overhead.
 const EMPTY_RUNS: u32 = 100;
 
+/// An f32 in [−2³¹·10⁻⁷, 2³¹·10⁻⁷] written with seven decimals, by integer formatting:
+/// core's float formatting (the Grisu and Dragon tables, about 14 KB) would not leave the
+/// micro:bit's 256 KiB of flash room for every measured region.
+struct Dec7(f32);
+
+impl core::fmt::Display for Dec7 {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        // Rounded to 10⁻⁷; `as` saturates (and maps NaN to 0), so no input panics.
+        let x = self.0 as f64 * 1e7;
+        let n = (if x < 0.0 { x - 0.5 } else { x + 0.5 }) as i64;
+        let sign = if n < 0 { "-" } else { "" };
+        let m = n.unsigned_abs();
+        write!(f, "{sign}{}.{:07}", m / 10_000_000, m % 10_000_000)
+    }
+}
+
 fn f32v(v: [f64; 3]) -> Vector3<f32> {
     Vector3::new(v[0] as f32, v[1] as f32, v[2] as f32)
 }
@@ -133,12 +149,18 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
     writeln!(
         out,
         "check ahrs_madgwick_f32 {} {} {} {} (failures {ahrs_failures})",
-        qm.w, qm.i, qm.j, qm.k
+        Dec7(qm.w),
+        Dec7(qm.i),
+        Dec7(qm.j),
+        Dec7(qm.k)
     )?;
     writeln!(
         out,
         "check ahrs_mahony_f32 {} {} {} {}",
-        qh.w, qh.i, qh.j, qh.k
+        Dec7(qh.w),
+        Dec7(qh.i),
+        Dec7(qh.j),
+        Dec7(qh.k)
     )?;
 
     // Frames.

@@ -301,6 +301,17 @@ pub fn samples_for(t: f64, dt: f64) -> u32 {
     whole.max(1)
 }
 
+/// The largest power of two D = 2^k, k ≤ 8, of samples of period `dt` that spans at most
+/// `t` (with a 10⁻⁹ tolerance; k = 0 when even two samples exceed it): returns k.
+pub fn block_shift(t: f64, dt: f64) -> u32 {
+    let n = t / dt + 1e-9;
+    let mut k = 0;
+    while k < 8 && ((2u32 << k) as f64) <= n {
+        k += 1;
+    }
+    k
+}
+
 /// The nominal sample period from a measured interval in Q32 seconds: rounded to a
 /// whole microsecond, so that the reference (which sees the interval as an f64 of the
 /// recording's timestamps) derives the same value.
@@ -313,6 +324,17 @@ pub fn nominal_period(dt_q32: u32) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn block_shift_is_the_largest_power_of_two_within_the_period() {
+        assert_eq!(block_shift(0.032, 0.0035), 3); // 8 × 3.5 ms = 28 ms
+        assert_eq!(block_shift(0.032, 0.001), 5); // exactly 32 ms
+        assert_eq!(block_shift(0.032, 0.000125), 8); // capped at 256
+        assert_eq!(block_shift(0.0, 0.001), 0);
+        assert_eq!(block_shift(0.0019, 0.001), 0);
+        assert_eq!(block_shift(0.002, 0.001), 1);
+        assert_eq!(block_shift(f64::NAN, 0.001), 0);
+    }
 
     #[test]
     fn series_match_std() {

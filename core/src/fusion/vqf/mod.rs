@@ -109,6 +109,11 @@ pub struct VqfParams {
     pub bias_vertical_forgetting: Q30,
     /// Uncertainty of the rest measurement averaged over 1 s, rad/s (default 2⁻¹¹).
     pub bias_sigma_rest: Rate,
+    /// Longest interval between two updates of the bias estimator (default 32 ms): it
+    /// runs on the means of blocks of D = 2^⌊log₂(T_b/dt)⌋ samples (1 ≤ D ≤ 256;
+    /// `Duration::ZERO` or any T_b below two periods: every sample). ALGORITHMS.md
+    /// § VQF, step 4.
+    pub bias_period: Duration,
     /// Stillness needed for rest (default 1.5 s).
     pub rest_min_time: Duration,
     /// Rest low-pass time constant (default 0.5 s).
@@ -136,6 +141,7 @@ impl Default for VqfParams {
             bias_sigma_motion: Rate::lit("0.03125"),
             bias_vertical_forgetting: Q30::lit("0.5"),
             bias_sigma_rest: Rate::lit("0.00048828125"),
+            bias_period: Duration::from_millis(32),
             rest_min_time: Duration::from_millis(1500),
             rest_tau: Duration::from_millis(500),
             rest_gyro_threshold: Rate::lit("0.03515625"),
@@ -154,13 +160,19 @@ pub struct VqfCoeffs {
     pub acc_b0: coeffs::Coef,
     /// See `acc_b0`.
     pub acc_alpha: coeffs::Coef,
-    /// Process noise v = dt/T_f (Q30).
+    /// log₂ D of the bias estimator's block of D samples (0 ..= 8).
+    pub bias_shift: u32,
+    /// Butterworth b₀, α of τ_acc at the bias estimator's period D·dt.
+    pub bias_b0: coeffs::Coef,
+    /// See `bias_b0`.
+    pub bias_alpha: coeffs::Coef,
+    /// Process noise per bias update v = D·dt/T_f (Q30).
     pub v: i64,
-    /// Motion row noise w = (σ_m/σ₀)²·(1 s/dt) (Q30).
+    /// Motion row noise w = (σ_m/σ₀)²·(1 s/(D·dt)) (Q30).
     pub w_motion: i64,
     /// Vertical row noise w_motion/ε (Q30).
     pub w_vertical: i64,
-    /// Rest row noise (σ_r/σ₀)²·(1 s/dt) (Q30).
+    /// Rest row noise (σ_r/σ₀)²·(1 s/(D·dt)) (Q30).
     pub w_rest: i64,
     /// Bias clip, Q45.
     pub clip: i64,
@@ -175,26 +187,33 @@ pub struct VqfCoeffs {
 impl VqfCoeffs {
     /// The coefficients for parameters `p` and nominal period `dt` (s).
     pub fn new(p: &VqfParams, dt: f64) -> Self {
-        use coeffs::{butterworth, first_order_gain_q30, quantise, samples_for};
+        use coeffs::{block_shift, butterworth, first_order_gain_q30, quantise, samples_for};
         let secs = |d: Duration| d.as_secs_f64();
         let (acc_b0, acc_alpha) = butterworth(secs(p.tau_acc), dt);
+        // The bias estimator's period: D samples.
+        let bias_shift = block_shift(secs(p.bias_period), dt);
+        let dt_b = dt * (1u32 << bias_shift) as f64;
+        let (bias_b0, bias_alpha) = butterworth(secs(p.tau_acc), dt_b);
         let (rb0, ralpha) = butterworth(secs(p.rest_tau), dt);
         let s0 = p.bias_sigma_init.to_num::<f64>();
         let ratio2 = |s: Rate| {
             let r = s.to_num::<f64>() / s0;
             r * r
         };
-        let w_motion = quantise(ratio2(p.bias_sigma_motion) / dt, P_FRAC);
+        let w_motion = quantise(ratio2(p.bias_sigma_motion) / dt_b, P_FRAC);
         let eps = p.bias_vertical_forgetting.to_num::<f64>();
         let th2 = |v: i64| (v.max(0) as u64) * (v.max(0) as u64);
         let m = &p.mag;
         Self {
             acc_b0,
             acc_alpha,
-            v: quantise(dt / secs(p.bias_forgetting_time), P_FRAC),
+            bias_shift,
+            bias_b0,
+            bias_alpha,
+            v: quantise(dt_b / secs(p.bias_forgetting_time), P_FRAC),
             w_motion,
-            w_vertical: quantise(ratio2(p.bias_sigma_motion) / dt / eps, P_FRAC),
-            w_rest: quantise(ratio2(p.bias_sigma_rest) / dt, P_FRAC),
+            w_vertical: quantise(ratio2(p.bias_sigma_motion) / dt_b / eps, P_FRAC),
+            w_rest: quantise(ratio2(p.bias_sigma_rest) / dt_b, P_FRAC),
             clip: (p.bias_clip.to_bits().max(0) as i64) << (BIAS_FRAC - 25),
             inv_dt: quantise(1.0 / dt, 32),
             rest: RestCoeffs {
@@ -258,12 +277,16 @@ struct VqfState {
     q_a: Quat,
     /// Butterworth of the specific force in the almost-inertial frame (Q23 in, Q43 out).
     acc_lp: Option<[Butterworth; 3]>,
-    /// Butterworth of the first two rows of R(q₆) (Q30 in, Q50 out) and of R(q₆)·b̂
-    /// (Rate Q25 in, Q45 out).
+    /// Butterworth, at the bias estimator's period, of the block means of the first two
+    /// rows of R(q₆) (Q30 in, Q50 out) and of R(q₆)·b̂ (Rate Q25 in, Q45 out).
     r_lp: [Butterworth; 6],
     rb_lp: [Butterworth; 2],
     /// Whether the two low-passes above have been started.
     bias_started: bool,
+    /// The current block: the sums of the first two rows of R(q₆) (Q30, |·| ≤ 2^38) and
+    /// of the horizontal correction rates ω_c (Q45, saturating), the samples in it and
+    /// those with a correction rate.
+    block: BiasBlock,
     rest: RestDetector,
     at_rest: bool,
     kf: BiasKf,
@@ -286,6 +309,7 @@ impl From<VqfParams> for VqfCorrection {
                 r_lp: [Butterworth::default(); 6],
                 rb_lp: [Butterworth::default(); 2],
                 bias_started: false,
+                block: BiasBlock::default(),
                 rest: RestDetector::default(),
                 at_rest: false,
                 kf: BiasKf::new(),
@@ -370,23 +394,34 @@ impl VqfCorrection {
 }
 
 impl VqfState {
-    /// The bias update of one sample: low-passes of R(q₆) and R(q₆)b̂, prediction, then
-    /// the rest rows or the motion rows.
+    /// The bias update of one sample (ALGORITHMS.md § VQF, step 4): the sample joins the
+    /// current block; at the block's end, low-passes of its means of R(q₆) and R(q₆)b̂,
+    /// prediction, then the rest rows or the motion rows.
     fn update_bias(&mut self, flags: &Flags, q6: Quat, corr_rate: Option<[i64; 3]>, c: &VqfCoeffs) {
         let r = q6.to_mat3().to_bits();
+        let Some(m) = self.block.add(&r, corr_rate, c.bias_shift) else {
+            return;
+        };
         let first = !self.bias_started;
         self.bias_started = true;
+        // b̂ is constant within a block (it changes only here), so the mean of r_i·b̂ over
+        // the block is (mean of r_i)·b̂.
         // r_i·b̂ as Rate (Q25): the low-pass adds its 20 guard bits back (Q45).
         // `shr_round` is `round_shift` without the saturating add; the two differ only
         // within 2^19 of i64::MAX, where both saturate to i32::MAX — the same values.
-        let rb = sat32_all([0, 1].map(|i| shr_round(self.kf.project(r[i]), GUARD)));
-        let r6 = [r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2]];
+        let r6 = m.r;
+        let rb = sat32_all([0, 1].map(|i| {
+            shr_round(
+                self.kf.project([r6[3 * i], r6[3 * i + 1], r6[3 * i + 2]]),
+                GUARD,
+            )
+        }));
         if first {
             self.r_lp = r6.map(Butterworth::steady);
             self.rb_lp = rb.map(Butterworth::steady);
         } else {
-            step_all(&mut self.r_lp, r6, c.acc_b0, c.acc_alpha);
-            step_all(&mut self.rb_lp, rb, c.acc_b0, c.acc_alpha);
+            step_all(&mut self.r_lp, r6, c.bias_b0, c.bias_alpha);
+            step_all(&mut self.rb_lp, rb, c.bias_b0, c.bias_alpha);
         }
         self.kf.predict(c.v);
         if self.at_rest && flags.rest_bias {
@@ -394,7 +429,7 @@ impl VqfState {
             for (i, &zi) in z.iter().enumerate() {
                 self.kf.update_axis(i, zi, c.w_rest);
             }
-        } else if let (true, Some(wc)) = (flags.motion_bias, corr_rate) {
+        } else if let (true, Some(wc)) = (flags.motion_bias, m.corr_rate) {
             for i in 0..2 {
                 // As for rb: the same values as `round_shift`.
                 let h =
@@ -407,6 +442,69 @@ impl VqfState {
             self.kf.update_covariance(r[2], c.w_vertical);
         }
         self.kf.clamp(c.clip);
+    }
+}
+
+/// The bias estimator's block of D = 2^shift samples: it runs once per block on the
+/// block's means (ALGORITHMS.md § VQF, step 4). A mean over D samples is a boxcar whose
+/// nulls lie on the multiples of the block rate 1/(D·dt), exactly the frequencies that
+/// would alias to zero in the block rate's low-pass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+struct BiasBlock {
+    /// Sums of the first two rows of R(q₆), Q30 (|·| ≤ 2^30 · 256 = 2^38).
+    r: [i64; 6],
+    /// Sums of the horizontal correction rates ω_c, Q45 (saturating: a sum beyond 2^63
+    /// needs rates beyond 2^13 rad/s).
+    wc: [i64; 2],
+    /// Samples in the block, and those of them with a correction rate (≤ 256).
+    n: u16,
+    n_wc: u16,
+}
+
+/// The means of a completed block.
+struct BlockMeans {
+    /// First two rows of R(q₆), Q30.
+    r: [i32; 6],
+    /// Horizontal ω_c over the samples that had one (Q45; `None`: none had).
+    corr_rate: Option<[i64; 2]>,
+}
+
+impl BiasBlock {
+    /// Adds a sample (R(q₆) in Q30, ω_c in Q45); at the block's 2^shift-th sample returns
+    /// the block's means and starts the next block.
+    fn add(
+        &mut self,
+        r: &[[i32; 3]; 3],
+        corr_rate: Option<[i64; 3]>,
+        shift: u32,
+    ) -> Option<BlockMeans> {
+        for i in 0..6 {
+            self.r[i] += r[i / 3][i % 3] as i64;
+        }
+        if let Some(w) = corr_rate {
+            self.wc = [
+                self.wc[0].saturating_add(w[0]),
+                self.wc[1].saturating_add(w[1]),
+            ];
+            self.n_wc += 1;
+        }
+        self.n += 1;
+        if (self.n as u32) < 1 << shift {
+            return None;
+        }
+        // The mean: a rounding shift by log₂ D (D = 1: the sample itself). A block with
+        // some samples short of ω_c (accelerometer readings at a lower rate) averages
+        // those it has, with a truncating division (a Q45 unit at most off).
+        let mean = |s: i64| if shift == 0 { s } else { shr_round(s, shift) };
+        let r = self.r.map(|s| sat32(mean(s)));
+        let corr_rate = match self.n_wc {
+            0 => None,
+            n if n == self.n => Some(self.wc.map(mean)),
+            n => Some(self.wc.map(|s| s / n as i64)),
+        };
+        *self = Self::default();
+        Some(BlockMeans { r, corr_rate })
     }
 }
 
@@ -550,6 +648,20 @@ impl Vqf {
         self.f.correction()
     }
 
+    /// The default VQF with the shared parameters `fusion`, both of its bias estimators
+    /// on exactly when `fusion.rest` is (the filter of `AnyFilter::with_params`).
+    pub fn with_fusion(fusion: FusionParams) -> Self {
+        let bias = fusion.rest.is_some();
+        Self::new(
+            fusion,
+            VqfParams {
+                rest_bias: bias,
+                motion_bias: bias,
+                ..VqfParams::default()
+            },
+        )
+    }
+
     /// The 6D orientation (gyro + accelerometer; arbitrary heading).
     pub fn orientation_6d(&self) -> Quat {
         self.f.orientation()
@@ -609,6 +721,75 @@ mod tests {
         assert!(f.correction().rest_detected());
     }
 
+    /// A camera turning at 0.5 rad/s about a fixed tilted body axis (so that every bias
+    /// component has a horizontal part at times), its gyro off by a constant bias; no
+    /// rest; samples `dt` apart, an accelerometer reading every `accel_every`th one.
+    /// Returns the bias error (rad/s, per axis) after `secs`.
+    fn motion_bias_error(p: VqfParams, secs: f64, dt: f64, accel_every: usize) -> [f64; 3] {
+        let mut f = Vqf::new(FusionParams::default(), p);
+        let b = [0.01, -0.008, 0.005];
+        let n = [0.3f64, 0.5, 0.8];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let u = n.map(|v| v / len);
+        let w = u.map(|v| 0.5 * v);
+        for k in 0..(secs / dt) as usize {
+            let t = k as f64 * dt;
+            // R(t)ᵀ ẑ g with q = [cos(θ/2), sin(θ/2) û]: rotate ẑ by q* (v + 2c(e × v) +
+            // 2e × (e × v), e = −sin(θ/2) û).
+            let (sh, ch) = (0.25 * t).sin_cos();
+            let e = u.map(|v| -sh * v);
+            let cross = |a: [f64; 3], b: [f64; 3]| {
+                [
+                    a[1] * b[2] - a[2] * b[1],
+                    a[2] * b[0] - a[0] * b[2],
+                    a[0] * b[1] - a[1] * b[0],
+                ]
+            };
+            let z = [0.0, 0.0, 1.0];
+            let c1 = cross(e, z);
+            let c2 = cross(e, c1);
+            let a = [0, 1, 2].map(|i| 9.81 * (z[i] + 2.0 * ch * c1[i] + 2.0 * c2[i]));
+            let g = [0, 1, 2].map(|i| w[i] + b[i]);
+            let a = (k % accel_every == 0).then_some(a);
+            f.update(&ImuSample::from_f64(t, g, a, None)).unwrap();
+        }
+        let est = f.gyro_bias().to_f64();
+        [0, 1, 2].map(|i| est[i] - b[i])
+    }
+
+    #[test]
+    fn the_block_estimator_learns_a_bias_in_motion_as_the_per_sample_one() {
+        let every_sample = VqfParams {
+            bias_period: Duration::ZERO,
+            ..VqfParams::default()
+        };
+        let per_sample = motion_bias_error(every_sample, 300.0, 0.0035, 1);
+        // Default: blocks of 8 samples (28 ms at 286 Hz).
+        let block = motion_bias_error(VqfParams::default(), 300.0, 0.0035, 1);
+        let norm = |e: [f64; 3]| (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+        // The bias was 0.0138 rad/s; after 300 s both have learnt it to 3.1·10⁻⁴ rad/s
+        // (measured), and the two estimates are 1.2·10⁻⁷ rad/s apart.
+        assert!(norm(per_sample) < 5e-4, "{per_sample:?}");
+        assert!(norm(block) < 5e-4, "{block:?}");
+        let d = [0, 1, 2].map(|i| block[i] - per_sample[i]);
+        assert!(norm(d) < 1e-5, "{d:?}");
+        // Accelerometer readings at a third of the rate (not what the filter is tuned for:
+        // its low-passes count accelerometer samples): blocks average the correction rates
+        // they have. Measured: 5.5·10⁻³ rad/s left of the 0.0138, against 8.2·10⁻³ for the
+        // per-sample estimator, which updates on the readings alone.
+        let sparse = motion_bias_error(VqfParams::default(), 300.0, 0.0035, 3);
+        let sparse1 = motion_bias_error(every_sample, 300.0, 0.0035, 3);
+        assert!(norm(sparse) < 7e-3, "{sparse:?}");
+        assert!(norm(sparse) <= norm(sparse1), "{sparse:?} {sparse1:?}");
+        // 8 kHz: blocks of the largest D, 256 (32 ms), against every sample, over 60 s
+        // (measured: 5.5·10⁻³ rad/s left for both, 4.3·10⁻⁶ rad/s apart).
+        let fast = motion_bias_error(VqfParams::default(), 60.0, 1.25e-4, 1);
+        let fast1 = motion_bias_error(every_sample, 60.0, 1.25e-4, 1);
+        let d = [0, 1, 2].map(|i| fast[i] - fast1[i]);
+        assert!(norm(fast) < 0.5 * 0.0138, "{fast:?}");
+        assert!(norm(d) < 1e-5, "{d:?}");
+    }
+
     #[test]
     fn the_split_rate_product_is_the_wide_one() {
         for &v in &[0, 1, -1, 12_345, -987_654, i32::MAX, i32::MIN] {
@@ -644,13 +825,14 @@ mod tests {
 #[cfg(test)]
 mod size {
     /// The firmware demo keeps one `AnyFilter` per kind (each as large as this) on a
-    /// 16 KiB Cortex-M0; keep the VQF state from creeping up. Measured on the host: 1,160 B
+    /// 16 KiB Cortex-M0; keep the VQF state from creeping up. Measured on the host: 1,272 B
     /// (the 64-bit hosts' wide coefficient forms add 64 B that a Cortex-M does not
-    /// carry; the driver's cached interval and fused-step remainders 72 B); the
+    /// carry; the driver's cached interval and fused-step remainders 72 B; the bias
+    /// estimator's block sums and its low-pass coefficients 112 B); the
     /// micro:bit run of `fusion-demo-qemu` in CI is the check that it still fits there.
     #[test]
     fn the_filter_state_stays_small() {
         let n = core::mem::size_of::<super::Vqf>();
-        assert!(n <= 1168, "Vqf is {n} bytes");
+        assert!(n <= 1280, "Vqf is {n} bytes");
     }
 }

@@ -84,6 +84,9 @@ pub struct VqfParams {
     pub bias_vertical_forgetting: f64,
     /// σ_r, rad/s (2⁻¹¹).
     pub bias_sigma_rest: f64,
+    /// T_b, s (0.032): the bias estimator runs on blocks of D = 2^⌊log₂(T_b/dt)⌋ samples,
+    /// 1 ≤ D ≤ 256.
+    pub bias_period: f64,
     /// Stillness before rest, s (1.5).
     pub rest_min_time: f64,
     /// τ_rest, s (0.5).
@@ -111,6 +114,7 @@ impl Default for VqfParams {
             bias_sigma_motion: 0.03125,
             bias_vertical_forgetting: 0.5,
             bias_sigma_rest: 0.00048828125,
+            bias_period: 0.032,
             rest_min_time: 1.5,
             rest_tau: 0.5,
             rest_gyro_threshold: 0.03515625,
@@ -196,6 +200,9 @@ impl Butter {
 struct Coeffs {
     acc: (f64, f64),
     rest: (f64, f64),
+    /// Samples per bias block D, and τ_acc's Butterworth at the block period D·dt.
+    block: u32,
+    bias_lp: (f64, f64),
     v: f64,
     w_motion: f64,
     w_vertical: f64,
@@ -221,16 +228,24 @@ impl Coeffs {
             }
         };
         let m = &p.mag;
+        // D: the largest power of two up to 256 whose D samples span at most T_b.
+        let mut block = 1u32;
+        while block < 256 && (2 * block) as f64 * dt <= p.bias_period * (1.0 + 1e-9) {
+            block *= 2;
+        }
+        let dt_b = dt * block as f64;
         Coeffs {
             acc: butterworth_coeffs(p.tau_acc, dt),
             rest: butterworth_coeffs(p.rest_tau, dt),
-            v: grid(dt / p.bias_forgetting_time, 30),
-            w_motion: grid(r2(p.bias_sigma_motion) / dt, 30),
+            block,
+            bias_lp: butterworth_coeffs(p.tau_acc, dt_b),
+            v: grid(dt_b / p.bias_forgetting_time, 30),
+            w_motion: grid(r2(p.bias_sigma_motion) / dt_b, 30),
             w_vertical: grid(
-                r2(p.bias_sigma_motion) / dt / p.bias_vertical_forgetting,
+                r2(p.bias_sigma_motion) / dt_b / p.bias_vertical_forgetting,
                 30,
             ),
-            w_rest: grid(r2(p.bias_sigma_rest) / dt, 30),
+            w_rest: grid(r2(p.bias_sigma_rest) / dt_b, 30),
             inv_dt: grid(1.0 / dt, 32),
             n_rest: samples_for(p.rest_min_time, dt),
             k_mag: gain(m.tau_mag),
@@ -352,6 +367,12 @@ pub struct VqfFilter {
     q_a: UnitQuaternion<f64>,
     acc_lp: Option<[Butter; 3]>,
     r_lp: Option<([Butter; 6], [Butter; 2])>,
+    /// The current bias block: Σ of the first two rows of R(q₆), samples in it, Σ of the
+    /// horizontal correction rates and how many samples had one.
+    block_r: [f64; 6],
+    block_n: u32,
+    block_wc: [f64; 2],
+    block_n_wc: u32,
     rest_gyro: Option<[Butter; 3]>,
     rest_acc: Option<[Butter; 3]>,
     still_n: u32,
@@ -377,6 +398,10 @@ impl VqfFilter {
             q_a: UnitQuaternion::identity(),
             acc_lp: None,
             r_lp: None,
+            block_r: [0.0; 6],
+            block_n: 0,
+            block_wc: [0.0; 2],
+            block_n_wc: 0,
             rest_gyro: None,
             rest_acc: None,
             still_n: 0,
@@ -463,22 +488,42 @@ impl VqfFilter {
 
     fn bias_update(&mut self, corr_rate: Option<Vector3<f64>>, c: &Coeffs) {
         let r = self.q6.to_rotation_matrix().into_inner();
-        let rb = [
-            r.row(0).dot(&self.bias.transpose()),
-            r.row(1).dot(&self.bias.transpose()),
-        ];
+        // The sample joins the block; the estimator runs at the block's end, on its means.
+        for i in 0..6 {
+            self.block_r[i] += r[(i / 3, i % 3)];
+        }
+        if let Some(w) = corr_rate {
+            self.block_wc[0] += w[0];
+            self.block_wc[1] += w[1];
+            self.block_n_wc += 1;
+        }
+        self.block_n += 1;
+        if self.block_n < c.block {
+            return;
+        }
+        let n = self.block_n as f64;
+        let r_mean: [f64; 6] = self.block_r.map(|v| v / n);
+        let wc = (self.block_n_wc > 0).then(|| {
+            let m = self.block_n_wc as f64;
+            [self.block_wc[0] / m, self.block_wc[1] / m]
+        });
+        (self.block_r, self.block_n, self.block_wc, self.block_n_wc) = ([0.0; 6], 0, [0.0; 2], 0);
+        // b̂ is constant within the block: the mean of r_i·b̂ is (mean r_i)·b̂.
+        let rb = [0, 1].map(|i| {
+            Vector3::new(r_mean[3 * i], r_mean[3 * i + 1], r_mean[3 * i + 2]).dot(&self.bias)
+        });
         let (r_lp, rb_lp) = match self.r_lp.as_mut() {
             Some((rl, bl)) => {
                 for i in 0..6 {
-                    rl[i].step(r[(i / 3, i % 3)], c.acc);
+                    rl[i].step(r_mean[i], c.bias_lp);
                 }
                 for i in 0..2 {
-                    bl[i].step(rb[i], c.acc);
+                    bl[i].step(rb[i], c.bias_lp);
                 }
                 (*rl, *bl)
             }
             None => {
-                let rl: [Butter; 6] = std::array::from_fn(|i| Butter::steady(r[(i / 3, i % 3)]));
+                let rl: [Butter; 6] = std::array::from_fn(|i| Butter::steady(r_mean[i]));
                 let bl = [Butter::steady(rb[0]), Butter::steady(rb[1])];
                 self.r_lp = Some((rl, bl));
                 (rl, bl)
@@ -494,7 +539,7 @@ impl VqfFilter {
                 h[i] = 1.0;
                 self.kf_update(h, zi, c.w_rest);
             }
-        } else if let (true, Some(wc)) = (self.p.motion_bias, corr_rate) {
+        } else if let (true, Some(wc)) = (self.p.motion_bias, wc) {
             for i in 0..2 {
                 let h = Vector3::new(r_lp[3 * i].y1, r_lp[3 * i + 1].y1, r_lp[3 * i + 2].y1);
                 self.kf_update(h, rb_lp[i].y1 - wc[i], c.w_motion);
