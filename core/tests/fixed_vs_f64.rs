@@ -21,9 +21,11 @@ use core::f64::consts::PI;
 
 use fixed::types::extra::{LeEqU32, U23, U25, U30};
 use fixed::FixedI32;
+use gyrowarp_core::camera::{Camera, CameraConfig};
 use gyrowarp_core::math::q::inv_sqrt;
 use gyrowarp_core::math::trig::atan2_q30;
 use gyrowarp_core::math::{Accel, Quat, Rate, Vec3, Q30};
+use gyrowarp_core::warp::Homography;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
@@ -762,5 +764,62 @@ fn measure_worst_case() {
     );
     for (name, w, b) in rows {
         println!("{name:<24} {w:>10.3} {b:>10} {:>8.2}", b / w);
+    }
+}
+
+/// K · R · K⁻¹ in f64 for a pinhole camera and the quaternion `q`.
+fn krk(c: &CameraConfig, q: Q4) -> [[f64; 3]; 3] {
+    let k = [[c.fx, 0.0, c.cx], [0.0, c.fy, c.cy], [0.0, 0.0, 1.0]];
+    let k_inv = [
+        [1.0 / c.fx, 0.0, -c.cx / c.fx],
+        [0.0, 1.0 / c.fy, -c.cy / c.fy],
+        [0.0, 0.0, 1.0],
+    ];
+    let mul = |a: [[f64; 3]; 3], b: [[f64; 3]; 3]| -> [[f64; 3]; 3] {
+        core::array::from_fn(|i| core::array::from_fn(|j| (0..3).map(|m| a[i][m] * b[m][j]).sum()))
+    };
+    mul(mul(k, mat(q)), k_inv)
+}
+
+/// The strips' homographies against K·R·K⁻¹ of the quantised quaternion, for a camera
+/// whose intrinsic ratios fit i32 (1280 × 720 at f = 1000 px: the i32 × i32 products)
+/// and one whose do not (1920 × 1080 at f = 400 px, c_x/f_x = 2.4: the i64 products).
+#[test]
+fn strip_homographies_are_k_r_k_inverse() {
+    for (w, h, f) in [(1280u32, 720u32, 1000.0), (1920, 1080, 400.0)] {
+        let c = CameraConfig::pinhole(
+            w,
+            h,
+            f,
+            f * 1.01,
+            (w as f64 - 1.0) / 2.0,
+            (h as f64 - 1.0) / 2.0,
+        );
+        let cam = Camera::new(&c).unwrap();
+        for k in 0..50 {
+            let a = 0.02 * k as f64;
+            let q = Quat::exp(Vec3::<Q30>::from_f64([0.3 * a, -0.2 * a, 0.5 * a]));
+            let got = Homography::from_rotation(&cam, q).to_f64();
+            let want = krk(&c, q.to_f64());
+            // The rotation matrix's rounding (~10⁻⁹) times the intrinsics: 10⁻⁷ for the
+            // dimensionless entries, 10⁻⁴ px for the translations, 10⁻¹¹ /px for the
+            // perspective row.
+            for i in 0..3 {
+                for j in 0..3 {
+                    let tol = match (i, j) {
+                        (2, 0) | (2, 1) => 1e-11,
+                        (0, 2) | (1, 2) => 1e-4,
+                        _ => 1e-7,
+                    };
+                    let e = (got[i][j] - want[i][j]).abs();
+                    assert!(
+                        e < tol,
+                        "{w}×{h} f {f}, k {k}: h{i}{j} {} vs {}",
+                        got[i][j],
+                        want[i][j]
+                    );
+                }
+            }
+        }
     }
 }

@@ -26,6 +26,7 @@
 
 use crate::camera::{Camera, PX_FRAC};
 use crate::math::q::round_shift;
+use crate::math::wide::{mul_i32, mul_i32_u32};
 use crate::math::Quat;
 use crate::time::Instant;
 
@@ -56,48 +57,10 @@ impl Homography {
     /// h20 = R20/f_x                    h21 = R21/f_y                    h22 = A22
     /// ```
     ///
-    /// The ratios f_x/f_y, c/f are Q30 from the camera's reciprocal focal lengths
-    /// (2⁶⁰/f raw): each below 8 for a camera whose frame lies within 70.5° of the axis.
-    /// 1/f multiplies as a normalised 32-bit mantissa and a shift, so every product is
-    /// i32 × i32 (a Cortex-M4's SMULL): no i128, no 64-bit division.
+    /// The camera's part (the ratios f_x/f_y, c/f in Q30 and 1/f as a mantissa and a
+    /// shift) is formed first; a strip table forms it once for all its strips.
     pub fn from_rotation(camera: &Camera, rel: Quat) -> Self {
-        let r = rel.to_mat3().to_bits().map(|row| row.map(|v| v as i64));
-        let [fx, fy, cx, cy] = camera.k_raw().map(|v| v as i64);
-        let inv = camera.inv_f_raw();
-        // A ratio v/f (v Px raw) in Q30: v·(2^60/f_raw) >> 30 (|v/f| < 8: below 2^63).
-        let ratio = |v: i64, inv: i64| round_shift(v.saturating_mul(inv), 30);
-        let (fx_fy, fy_fx) = (ratio(fx, inv[1]), ratio(fy, inv[0]));
-        let (cx_fx, cy_fy) = (ratio(cx, inv[0]), ratio(cy, inv[1]));
-        let (cx_fy, cy_fx) = (ratio(cx, inv[1]), ratio(cy, inv[0]));
-        // Q30 · Q30 → Q30.
-        let m = |a: i64, b: i64| round_shift(a.saturating_mul(b), 30);
-        // R_ij / f in Q50: R (Q30) · 1/f, with 1/f = 2^-16 · inv / 2^44 per px.
-        let per_f = |v: i64, inv: i64| {
-            let lz = (inv as u64).leading_zeros().min(63);
-            // inv < 2^60: lz ≥ 4; mantissa in [2^31, 2^32) and inv ≈ mant · 2^(32 − lz).
-            let mant = (((inv as u64) << lz) >> 32) as i64;
-            // v·inv·2^-24 = v·mant·2^(8 − lz); f ≥ 1 px puts lz ≥ 19.
-            round_shift(v * mant, lz.saturating_sub(8).max(1))
-        };
-        // A_i2 = R_i n₀ in Q30 (n₀ = (−c_x/f_x, −c_y/f_y, 1)).
-        let a2: [i64; 3] =
-            core::array::from_fn(|i| r[i][2] - m(r[i][0], cx_fx) - m(r[i][1], cy_fy));
-        // f (Px raw, Q16) · A (Q30) = Q46 → Q30 px.
-        let f_a = |f: i64, a: i64| round_shift(f.saturating_mul(a), 16);
-        let h = [
-            [
-                r[0][0] + m(r[2][0], cx_fx),
-                m(r[0][1], fx_fy) + m(r[2][1], cx_fy),
-                f_a(fx, a2[0]).saturating_add(f_a(cx, a2[2])),
-            ],
-            [
-                m(r[1][0], fy_fx) + m(r[2][0], cy_fx),
-                r[1][1] + m(r[2][1], cy_fy),
-                f_a(fy, a2[1]).saturating_add(f_a(cy, a2[2])),
-            ],
-            [per_f(r[2][0], inv[0]), per_f(r[2][1], inv[1]), a2[2]],
-        ];
-        Self { m: h }
+        HomographyBasis::of(camera).homography(rel)
     }
 
     /// The entries as f64 (exact up to f64 rounding).
@@ -126,6 +89,108 @@ impl Homography {
             v.clamp(i32::MIN as i128, i32::MAX as i128) as i32
         };
         Some([q(nx), q(ny)])
+    }
+}
+
+/// The camera's part of [`Homography::from_rotation`], formed once per table: the
+/// intrinsics (Px raw), the six ratios of intrinsics (Q30) and 1/f_x, 1/f_y as a
+/// normalised 32-bit mantissa and a shift.
+///
+/// The ratios f_x/f_y, c/f are Q30 from the camera's reciprocal focal lengths
+/// (2⁶⁰/f raw): each below 8 for a camera whose frame lies within 70.5° of the axis.
+/// 1/f multiplies as a normalised 32-bit mantissa and a shift, so every product of a
+/// rotation is i32 × i32 (a Cortex-M4's SMULL) wherever its factors fit i32 (ratios
+/// below 2: every camera within 63° of the axis), i64 × i64 otherwise — the same
+/// values, as no product reaches 2⁶³: no i128, no 64-bit division.
+#[derive(Debug, Clone, Copy)]
+struct HomographyBasis {
+    /// f_x, f_y, c_x, c_y, Px raw.
+    k: [i32; 4],
+    /// f_x/f_y, f_y/f_x, c_x/f_x, c_y/f_y, c_x/f_y, c_y/f_x (Q30).
+    ratios: [i64; 6],
+    /// Whether every ratio fits i32.
+    ratios_narrow: bool,
+    /// 1/f_x, 1/f_y: mantissa in [2³¹, 2³²) and the right shift of v·mantissa to Q50.
+    per_f: [(u32, u32); 2],
+}
+
+impl HomographyBasis {
+    fn of(camera: &Camera) -> Self {
+        let k = camera.k_raw();
+        let [fx, fy, cx, cy] = k.map(|v| v as i64);
+        let inv = camera.inv_f_raw();
+        // A ratio v/f (v Px raw) in Q30: v·(2^60/f_raw) >> 30 (|v/f| < 8: below 2^63).
+        let ratio = |v: i64, inv: i64| round_shift(v.saturating_mul(inv), 30);
+        let ratios = [
+            ratio(fx, inv[1]),
+            ratio(fy, inv[0]),
+            ratio(cx, inv[0]),
+            ratio(cy, inv[1]),
+            ratio(cx, inv[1]),
+            ratio(cy, inv[0]),
+        ];
+        // R_ij / f in Q50: R (Q30) · 1/f, with 1/f = 2^-16 · inv / 2^44 per px.
+        let per_f = inv.map(|inv| {
+            let lz = (inv as u64).leading_zeros().min(63);
+            // inv < 2^60: lz ≥ 4; mantissa in [2^31, 2^32) and inv ≈ mant · 2^(32 − lz).
+            let mant = (((inv as u64) << lz) >> 32) as u32;
+            // v·inv·2^-24 = v·mant·2^(8 − lz); f ≥ 1 px puts lz ≥ 19.
+            (mant, lz.saturating_sub(8).max(1))
+        });
+        Self {
+            k,
+            ratios,
+            ratios_narrow: ratios.iter().all(|&r| r == r as i32 as i64),
+            per_f,
+        }
+    }
+
+    /// K · R · K⁻¹ for the rotation `rel` ([`Homography::from_rotation`]).
+    fn homography(&self, rel: Quat) -> Homography {
+        let r = rel.to_mat3().to_bits();
+        let [fx, fy, cx, cy] = self.k;
+        let [fx_fy, fy_fx, cx_fx, cy_fy, cx_fy, cy_fx] = self.ratios;
+        let narrow = self.ratios_narrow;
+        // Q30 · Q30 → Q30: a rotation entry (|·| ≤ 2^30) times a ratio (< 2^33).
+        let m = |a: i32, b: i64| {
+            let p = if narrow {
+                mul_i32(a, b as i32)
+            } else {
+                (a as i64).saturating_mul(b)
+            };
+            round_shift(p, 30)
+        };
+        let per_f = |v: i32, (mant, shift): (u32, u32)| round_shift(mul_i32_u32(v, mant), shift);
+        // A_i2 = R_i n₀ in Q30 (n₀ = (−c_x/f_x, −c_y/f_y, 1)).
+        let a2: [i64; 3] =
+            core::array::from_fn(|i| r[i][2] as i64 - m(r[i][0], cx_fx) - m(r[i][1], cy_fy));
+        // f (Px raw, Q16) · A (Q30) = Q46 → Q30 px.
+        let f_a = |f: i32, a: i64| {
+            let p = if a == a as i32 as i64 {
+                mul_i32(f, a as i32)
+            } else {
+                (f as i64).saturating_mul(a)
+            };
+            round_shift(p, 16)
+        };
+        let h = [
+            [
+                r[0][0] as i64 + m(r[2][0], cx_fx),
+                m(r[0][1], fx_fy) + m(r[2][1], cx_fy),
+                f_a(fx, a2[0]).saturating_add(f_a(cx, a2[2])),
+            ],
+            [
+                m(r[1][0], fy_fx) + m(r[2][0], cy_fx),
+                r[1][1] as i64 + m(r[2][1], cy_fy),
+                f_a(fy, a2[1]).saturating_add(f_a(cy, a2[2])),
+            ],
+            [
+                per_f(r[2][0], self.per_f[0]),
+                per_f(r[2][1], self.per_f[1]),
+                a2[2],
+            ],
+        ];
+        Homography { m: h }
     }
 }
 
@@ -195,6 +260,7 @@ impl<const S: usize> StripTable<S> {
             return Err(WarpError::StripCount);
         }
         let mut strips = [Strip::default(); S];
+        let basis = HomographyBasis::of(cam);
         let x_c = ((cam.width() as i32 - 1) << PX_FRAC) / 2;
         for (s, strip) in strips.iter_mut().enumerate() {
             let first = s * h / S;
@@ -207,7 +273,7 @@ impl<const S: usize> StripTable<S> {
                 rows: (end - first) as u16,
                 row_time: t,
                 rotation,
-                homography: Homography::from_rotation(cam, rotation),
+                homography: basis.homography(rotation),
             };
         }
         Ok(Self {
