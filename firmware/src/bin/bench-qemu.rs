@@ -28,9 +28,9 @@ use nalgebra::Vector3;
 /// Empty regions measured to calibrate the marker overhead.
 const EMPTY_RUNS: u32 = 100;
 
-/// An f32 in [−2³¹·10⁻⁷, 2³¹·10⁻⁷] written with seven decimals, by integer formatting:
-/// core's float formatting (the Grisu and Dragon tables, about 14 KB) would not leave the
-/// micro:bit's 256 KiB of flash room for every measured region.
+/// An f32 written with seven decimals (rounded; beyond ±9.2·10¹¹ saturated) by integer
+/// formatting: core's float formatting (the Grisu and Dragon code and tables, about
+/// 20 KB) would not leave the micro:bit's 256 KiB of flash room for every measured region.
 struct Dec7(f32);
 
 impl core::fmt::Display for Dec7 {
