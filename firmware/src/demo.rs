@@ -298,14 +298,15 @@ impl FusionDemo {
 
     /// The current state.
     pub fn report(&self) -> Report {
+        let filters = self.filters.all();
         Report {
             samples: self.samples,
             t: self.t,
             timer_wraps: self.clock.wraps(),
             filters: core::array::from_fn(|i| FilterReport {
                 kind: FilterKind::ALL[i],
-                q: self.filters.all()[i].orientation(),
-                gyro_bias: self.filters.all()[i].gyro_bias(),
+                q: filters[i].orientation(),
+                gyro_bias: filters[i].gyro_bias(),
                 tilt_arcsec: self.tilt[i],
                 max_tilt_arcsec: self.max_tilt[i],
                 rejected: self.rejected[i],

@@ -69,12 +69,21 @@ pub fn div_i64_u32(n: i64, d: u32) -> i64 {
         if d == 0 {
             return 0;
         }
-        let q = div_u64_u32(n.unsigned_abs(), d) as i64;
-        if n < 0 {
-            q.wrapping_neg()
-        } else {
-            q
-        }
+        with_sign_of(n, div_u64_u32(n.unsigned_abs(), d))
+    }
+}
+
+/// The quotient of |n| by a positive divisor, `q`, with n's sign put back: n / d
+/// truncated toward zero, as Rust's `/` (the 32-bit targets' signed divisions; compiled
+/// everywhere, so that the host's tests check the same form).
+#[cfg_attr(target_pointer_width = "64", allow(dead_code))]
+#[inline(always)]
+fn with_sign_of(n: i64, q: u64) -> i64 {
+    let q = q as i64;
+    if n < 0 {
+        q.wrapping_neg()
+    } else {
+        q
     }
 }
 
@@ -146,12 +155,7 @@ pub fn div_i64_small_quotient(n: i64, d: u64) -> i64 {
     }
     #[cfg(all(not(target_pointer_width = "64"), not(armv6m)))]
     {
-        let q = div_u64_small_quotient(n.unsigned_abs(), d) as i64;
-        if n < 0 {
-            q.wrapping_neg()
-        } else {
-            q
-        }
+        with_sign_of(n, div_u64_small_quotient(n.unsigned_abs(), d))
     }
 }
 
@@ -293,14 +297,7 @@ mod tests {
     fn signed_division_by_32_bits_truncates_as_rust_does() {
         // The Cortex-M form of `div_i64_u32` (the magnitude's long division, the sign
         // put back) against `/`.
-        let form = |n: i64, d: u32| {
-            let q = div_u64_u32(n.unsigned_abs(), d) as i64;
-            if n < 0 {
-                q.wrapping_neg()
-            } else {
-                q
-            }
-        };
+        let form = |n: i64, d: u32| with_sign_of(n, div_u64_u32(n.unsigned_abs(), d));
         let mut next = xorshift(0x0123_4567_89ab_cdef);
         for _ in 0..200_000 {
             let v = next();
@@ -348,8 +345,7 @@ mod tests {
             // sign put back) against `/` on i64, and the host form itself.
             if let (Ok(n), Ok(di)) = (i64::try_from(n), i64::try_from(d)) {
                 for n in [n, -n] {
-                    let q = div_u64_small_quotient(n.unsigned_abs(), d) as i64;
-                    let form = if n < 0 { q.wrapping_neg() } else { q };
+                    let form = with_sign_of(n, div_u64_small_quotient(n.unsigned_abs(), d));
                     assert_eq!(form, n / di, "{n} / {d}");
                     assert_eq!(div_i64_small_quotient(n, d), n / di);
                 }

@@ -224,6 +224,7 @@ impl<'a, const K: usize> Knots<'a, K> {
 
     /// The band's forms at normalised ray (n_x, n_y) (Q28), with increments for a step of
     /// n_x by `step` (Q30).
+    ///
     /// k is a band (k ≤ len − 2) for every caller: the searches start at
     /// [`Self::band_of_row`] and move within the bands; a k beyond takes the last band's
     /// coefficients.
