@@ -20,11 +20,13 @@ use core::hint::black_box;
 use core::sync::atomic::{compiler_fence, AtomicU8, Ordering};
 
 use gyrowarp_core::camera::{Camera, CameraConfig, CameraError};
-use gyrowarp_core::fusion::{AnyFilter, FilterKind, OrientationFilter};
+use gyrowarp_core::fusion::{
+    AnyFilter, FilterKind, FixedRateMahony, MahonyParams, OrientationFilter,
+};
 use gyrowarp_core::imu::{Calibration, ImuSample, RawSample};
 use gyrowarp_core::math::{Gauss, Quat, Vec3, Q30};
 use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
-use gyrowarp_core::time::{Instant, TimerExtender32};
+use gyrowarp_core::time::{Duration, Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use gyrowarp_core::warp::{
     fast, mesh, sparse, FrameWarp, Knots, MeshFit, MeshGrid, OrientationSource, StripTable, Vertex,
@@ -91,6 +93,10 @@ pub const MAHONY_NO_REST: Region = region(12, "mahony_norest", "update");
 /// disturbance rejection on top of [`VQF`]'s 6D update), in motion: a uniform field of
 /// 25 µT north and 43 µT down, read in camera axes ([`ConingSample::mag_ut`](crate::synthetic::ConingSample::mag_ut)).
 pub const VQF_9D: Region = region(13, "vqf_9d", "update");
+/// [`FixedRateMahony::step`], the core's Mahony at the ODR's fixed period on one FIFO
+/// sample (no time handling, no rest detector: what the `ahrs` peer's `update_imu` does),
+/// at rest and in motion.
+pub const MAHONY_FIXED_RATE: Region = region(14, "mahony_fixed_rate", "update");
 /// The synthetic field of [`VQF_9D`], µT: horizontal (north) and vertical (up).
 pub const FIELD_UT: (i16, i16) = (25, -43);
 /// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
@@ -125,7 +131,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 26] = [
+pub const REGIONS: [Region; 27] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -139,6 +145,7 @@ pub const REGIONS: [Region; 26] = [
     AHRS_MADGWICK,
     AHRS_MAHONY,
     MAHONY_NO_REST,
+    MAHONY_FIXED_RATE,
     VQF_9D,
     SMOOTHER,
     KNOTS,
@@ -224,8 +231,21 @@ pub struct FilterOutcome {
     pub q: [Quat; 4],
     /// Final orientation of Mahony without rest detection ([`MAHONY_NO_REST`]).
     pub q_mahony_no_rest: Quat,
+    /// Final orientation of the fixed-rate Mahony ([`MAHONY_FIXED_RATE`]).
+    pub q_mahony_fixed_rate: Quat,
     /// Rejected samples over all filters (should be 0).
     pub rejected: u32,
+}
+
+/// The fixed-rate Mahony at the stream's period, with the default gains (those of the
+/// `ahrs` peer's k_p = 0.5; its k_i of 2⁻⁷ is within its bound k_p·limit/2).
+fn fixed_rate_mahony(cfg: FilterBench) -> FixedRateMahony {
+    let period = Duration::from_micros(cfg.stream.period_us as i64);
+    // The defaults at a 1 kHz stream are within every bound of `FixedRateMahony::new`.
+    match FixedRateMahony::new(MahonyParams::DEFAULT, period, Duration::from_millis(100)) {
+        Ok(f) => f,
+        Err(_) => panic!("the bench stream's period is outside the fixed-rate filter's range"),
+    }
 }
 
 /// The scenario's samples: (index, the stream's sample, its raw sample with the timer
@@ -254,6 +274,7 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
     let calibration = Calibration::IDENTITY;
     let mut filters = FilterKind::ALL.map(|k| AnyFilter::new(k, true));
     let mut no_rest = AnyFilter::new(FilterKind::Mahony, false);
+    let mut fixed_rate = fixed_rate_mahony(cfg);
     let mut rejected = 0u32;
     for (k, _, raw) in raw_samples(cfg) {
         let phase = cfg.phase(k);
@@ -277,11 +298,24 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
             no_rest.update(&imu)
         };
         rejected += u32::from(r.is_err());
+        // The FIFO form: the first sample through the stream interface (the initial
+        // alignment), every later one a step of the period.
+        let accel = imu.accel.unwrap_or(Vec3::from_bits([0; 3]));
+        if phase.is_some() {
+            measure(MAHONY_FIXED_RATE, || {
+                black_box(&mut fixed_rate).step(black_box(&imu.gyro), black_box(&accel))
+            });
+        } else if k == 0 {
+            rejected += u32::from(fixed_rate.update(&imu).is_err());
+        } else {
+            fixed_rate.step(&imu.gyro, &accel);
+        }
         peer(&imu, phase.is_some());
     }
     FilterOutcome {
         q: core::array::from_fn(|i| filters[i].orientation()),
         q_mahony_no_rest: no_rest.orientation(),
+        q_mahony_fixed_rate: fixed_rate.orientation(),
         rejected,
     }
 }

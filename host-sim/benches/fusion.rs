@@ -4,6 +4,9 @@
 //!   `Mahony`, `Madgwick`), rest detection off (`core`) and on (`core_rest`, the default
 //!   configuration of the tool);
 //! - `reference`: the f64 `gyrowarp_sim::reference` filters, rest detection off and on;
+//! - `core_fixed_rate` (Mahony group only): `FixedRateMahony::step`, the core's Mahony at
+//!   one fixed period with a first-order step, no timestamps and no rest detector — the
+//!   arithmetic closest to ahrs's `update_imu`;
 //! - `ahrs_f32`: the `ahrs` crate 0.8 (f32), `Madgwick::update_imu`, `Mahony::update_imu`
 //!   and, for the gyro group, `update_gyro` (ahrs's first-order gyro-only step; it has no
 //!   separate gyro filter type). ahrs has no rest detection, no timestamps (a fixed
@@ -47,10 +50,12 @@ use rand_distr::Normal;
 
 use ahrs::Ahrs;
 use gyrowarp_core::fusion::{
-    Fusion, FusionParams, GyroIntegrator, Madgwick, MadgwickParams, Mahony, MahonyParams,
-    NoCorrection, OrientationFilter, RestParams, Update,
+    FixedRateMahony, Fusion, FusionParams, GyroIntegrator, Madgwick, MadgwickParams, Mahony,
+    MahonyParams, NoCorrection, OrientationFilter, RestParams, Update,
 };
 use gyrowarp_core::imu::ImuSample;
+use gyrowarp_core::math::Vec3;
+use gyrowarp_core::time::Duration;
 use gyrowarp_sim::reference::{
     GyroFilter, IntegrationParams, MadgwickFilter, MahonyFilter, ReferenceFilter, UpdateOutcome,
 };
@@ -353,6 +358,28 @@ fn benches(c: &mut Criterion, input: &Inputs) {
             )
         });
     }
+    // The FIFO form: one fixed period, the step alone (as ahrs's update_imu).
+    let tmpl = core_filter(
+        FixedRateMahony::new(
+            MahonyParams::default(),
+            Duration::from_millis(1),
+            Duration::from_millis(100),
+        )
+        .expect("1 kHz and the default gains are in range"),
+        input,
+    );
+    g.bench_function("core_fixed_rate", |b| {
+        b.iter_batched_ref(
+            || tmpl,
+            |f| {
+                for s in &input.core[1..] {
+                    let a = s.accel.unwrap_or(Vec3::from_bits([0; 3]));
+                    f.step(black_box(&s.gyro), black_box(&a));
+                }
+            },
+            BatchSize::SmallInput,
+        )
+    });
     g.bench_function("ahrs_f32", |b| {
         b.iter_batched_ref(
             || ahrs::Mahony::new_with_quat(DT as f32, KP, KI, q0),
@@ -499,6 +526,13 @@ fn print_ratios(since: SystemTime) {
             ratio(v[0], v[2])
         );
     }
+    let fixed = ns_per_update(&home, GROUPS[1], "core_fixed_rate", since);
+    let peer = ns_per_update(&home, GROUPS[1], "ahrs_f32", since);
+    println!(
+        "mahony core_fixed_rate (FixedRateMahony::step, the FIFO form) {} ns, core/ahrs {}",
+        fmt(fixed),
+        ratio(fixed, peer)
+    );
     println!(
         "core/ahrs and core/reference are speed ratios (updates/s of core ÷ updates/s of \
          the other), rest detection off on both sides; ahrs's gyro row is its \

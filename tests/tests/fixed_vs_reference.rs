@@ -1,10 +1,20 @@
 //! The fixed-point core against the independent f64 reference over minutes of realistic
 //! drone motion with gyro noise (the foundation issue's agreement test): within 5 arcsec
-//! for every filter, over every sample.
+//! for every filter, over every sample — the filters of `gyrowarp compare` and the
+//! FIFO form `FixedRateMahony` (rounding 32-bit products) against its twin
+//! `FixedRateMahonyFilter`.
 
+use fixed::types::I16F16;
+use gyrowarp_core::fusion::{FixedRateMahony, MahonyParams, OrientationFilter};
+use gyrowarp_core::imu::ImuSample;
+use gyrowarp_core::math::Rate;
+use gyrowarp_core::time::Duration;
 use gyrowarp_sim::cli::common::Fusion;
 use gyrowarp_sim::cli::compare::compare_orientations;
+use gyrowarp_sim::reference::fusion::FixedRateMahonyFilter;
+use gyrowarp_sim::reference::MahonyParams as RefParams;
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
 
 fn recording(scenario: Scenario, duration: f64, seed: u64) -> gyrowarp_sim::dataset::Dataset {
     let mut cfg = SimConfig {
@@ -99,4 +109,74 @@ fn a_stated_gyro_lowpass_is_undone_alike() {
         .map(|(x, y)| x.1.angle_to(&y.1))
         .fold(0.0f64, f64::max);
     assert!(worst > 0.01, "{worst} rad");
+}
+
+/// The worst angle (arcsec) between the two over a recording, and its RMS.
+fn fixed_rate_agreement(
+    scenario: Scenario,
+    duration: f64,
+    seed: u64,
+    kp: f64,
+    ki: f64,
+) -> (f64, f64) {
+    let ds = recording(scenario, duration, seed);
+    let p = MahonyParams {
+        kp: I16F16::from_num(kp),
+        ki: I16F16::from_num(ki),
+        integral_limit: Rate::from_num(0.125),
+    };
+    let mut core =
+        FixedRateMahony::new(p, Duration::from_millis(1), Duration::from_millis(100)).unwrap();
+    // The twin gets the gains and the period the core holds (the gains as Q16.16, the
+    // period as its Q32 seconds), and the samples as the core reads them.
+    let dt = Duration::from_millis(1).to_secs_q32().unwrap() as f64 / 2f64.powi(32);
+    let mut twin = FixedRateMahonyFilter::new(
+        RefParams {
+            kp: p.kp.to_num(),
+            ki: p.ki.to_num(),
+            integral_limit: p.integral_limit.to_num(),
+        },
+        dt,
+    );
+    let (mut worst, mut sum2) = (0f64, 0f64);
+    for (k, r) in ds.imu.iter().enumerate() {
+        let s = ImuSample::from_f64(r.t, r.gyro, r.accel, None);
+        core.update(&s).unwrap();
+        let a = s.accel.map(|a| Vector3::from(a.to_f64()));
+        if k == 0 {
+            twin.align(a);
+        } else {
+            twin.step(
+                Vector3::from(s.gyro.to_f64()),
+                a.unwrap_or_else(Vector3::zeros),
+            );
+        }
+        let [w, x, y, z] = core.orientation().to_f64();
+        let qc = UnitQuaternion::from_quaternion(Quaternion::from(Vector4::new(x, y, z, w)));
+        let d = qc.angle_to(&twin.orientation()).to_degrees() * 3600.0;
+        worst = worst.max(d);
+        sum2 += d * d;
+    }
+    (worst, (sum2 / ds.imu.len() as f64).sqrt())
+}
+
+#[test]
+fn fixed_rate_mahony_agrees_within_5_arcsec_over_ten_minutes_of_hover() {
+    let (worst, rms) = fixed_rate_agreement(Scenario::Hover, 600.0, 11, 0.5, 0.0078125);
+    eprintln!("hover: max {worst:.3} arcsec, rms {rms:.3}");
+    assert!(worst < 5.0 && rms > 0.0, "max {worst} arcsec, rms {rms}");
+}
+
+#[test]
+fn fixed_rate_mahony_agrees_within_5_arcsec_in_aggressive_fpv_flight() {
+    // k_p = 2: a stiffer loop, so the accelerometer's disturbances in the flips reach the
+    // orientation and the correction's path is exercised hard.
+    for (kp, ki) in [(0.5, 0.0078125), (2.0, 0.1)] {
+        let (worst, rms) = fixed_rate_agreement(Scenario::Fpv, 120.0, 4, kp, ki);
+        eprintln!("fpv k_p {kp}: max {worst:.3} arcsec, rms {rms:.3}");
+        assert!(
+            worst < 5.0 && rms > 0.0,
+            "k_p {kp}: max {worst} arcsec, rms {rms}"
+        );
+    }
 }

@@ -11,6 +11,7 @@
 //! [`Correction`] adds each filter's use of the accelerometer (and magnetometer).
 
 pub mod driver;
+pub mod fixed_rate_mahony;
 pub mod initial;
 pub mod madgwick;
 pub mod mahony;
@@ -19,6 +20,7 @@ pub mod rest;
 pub mod vqf;
 
 pub use driver::{Correction, Fusion, FusionParams, GyroSample, NoCorrection};
+pub use fixed_rate_mahony::{FixedRateError, FixedRateMahony};
 pub use madgwick::{Madgwick, MadgwickParams};
 pub use mahony::{Mahony, MahonyParams};
 pub use motion::CameraMotion;

@@ -231,6 +231,39 @@ pub const fn leading_zeros_by_halving(x: u32) -> u32 {
     n
 }
 
+/// round(a·b / 2³²), ties up: the high word of the product rounded to nearest (SMMULR on
+/// Armv7E-M, one instruction). For every pair of i32 the result fits i32:
+/// |a·b + 2³¹| / 2³² ≤ 2³⁰ + 1.
+#[inline(always)]
+pub const fn mul_hi_round(a: i32, b: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        mul_hi_round_halves(a, b)
+    }
+    #[cfg(not(armv6m))]
+    {
+        ((a as i64 * b as i64 + (1 << 31)) >> 32) as i32
+    }
+}
+
+/// [`mul_hi_round`] from 16-bit halves (the Armv6-M form, exact; compiled everywhere so
+/// that the host tests check it). With x = a₁b₀ and y = a₀b₁,
+/// a·b + 2³¹ = (a₁b₁ + ⌊x/2¹⁶⌋ + ⌊y/2¹⁶⌋)·2³² + t·2¹⁶ + (a₀b₀ mod 2¹⁶) where
+/// t = ⌊a₀b₀/2¹⁶⌋ + (x mod 2¹⁶) + (y mod 2¹⁶) + 2¹⁵ < 2¹⁸; the last term is below 2¹⁶,
+/// so the rounded high word is a₁b₁ + ⌊x/2¹⁶⌋ + ⌊y/2¹⁶⌋ + ⌊t/2¹⁶⌋: four MULS, no 64-bit
+/// add.
+#[inline(always)]
+pub const fn mul_hi_round_halves(a: i32, b: i32) -> i32 {
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    let (b1, b0) = (b >> 16, b & 0xFFFF);
+    // |x|, |y| ≤ 2¹⁵(2¹⁶ − 1) < 2³¹; a₀b₀ < 2³² as u32; |a₁b₁| ≤ 2³⁰.
+    let x = a1 * b0;
+    let y = a0 * b1;
+    let low = (a0 as u32).wrapping_mul(b0 as u32);
+    let t = (low >> 16) as i32 + (x & 0xFFFF) + (y & 0xFFFF) + (1 << 15);
+    a1 * b1 + (x >> 16) + (y >> 16) + (t >> 16)
+}
+
 /// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
 /// host tests check it).
 #[inline(always)]
@@ -258,6 +291,37 @@ pub const fn mul_u32_halves(a: u32, b: u32) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_rounded_high_word_from_halves_is_exact() {
+        // Against the i64 form over the extremes and 10⁶ pseudo-random pairs (a 64-bit LCG).
+        let exact = |a: i32, b: i32| ((a as i64 * b as i64 + (1 << 31)) >> 32) as i32;
+        let edges = [
+            0,
+            1,
+            -1,
+            0xFFFF,
+            -0x10000,
+            0x7FFF_FFFF,
+            i32::MIN,
+            1 << 31 >> 1,
+            12_345_678,
+        ];
+        for &a in &edges {
+            for &b in &edges {
+                assert_eq!(mul_hi_round_halves(a, b), exact(a, b), "{a} × {b}");
+            }
+        }
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..1_000_000 {
+            s = s
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            let (a, b) = ((s >> 32) as i32, s as i32);
+            assert_eq!(mul_hi_round_halves(a, b), exact(a, b), "{a} × {b}");
+            assert_eq!(mul_hi_round(a, b), exact(a, b));
+        }
+    }
 
     #[test]
     fn leading_zeros_by_halving_is_exact() {

@@ -67,6 +67,11 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
     // and 8 kHz (the bound), the strip and mesh tables.
     writeln!(out, "size gyro_filter {}", size_of::<GyroIntegrator>())?;
     writeln!(out, "size mahony_filter {}", size_of::<Mahony>())?;
+    writeln!(
+        out,
+        "size mahony_fixed_rate_filter {}",
+        size_of::<gyrowarp_core::fusion::FixedRateMahony>()
+    )?;
     writeln!(out, "size madgwick_filter {}", size_of::<Madgwick>())?;
     writeln!(out, "size timeline_40ms_1khz {}", size_of::<Timeline<40>>())?;
     writeln!(
@@ -135,6 +140,8 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
     }
     let [w, x, y, z] = outcome.q_mahony_no_rest.to_bits();
     writeln!(out, "check mahony_norest {w} {x} {y} {z}")?;
+    let [w, x, y, z] = outcome.q_mahony_fixed_rate.to_bits();
+    writeln!(out, "check mahony_fixed_rate {w} {x} {y} {z}")?;
     writeln!(out, "check rejected {}", outcome.rejected)?;
     // The 9D VQF: a pass of its own over the same stream, with the magnetometer.
     let v9 = bench::run_vqf_9d(cfg);

@@ -7,6 +7,7 @@
 //! (ENU, z up). All exponentials and logarithms are nalgebra's exact ones: they are the
 //! truth the core's fixed-point series approximate.
 
+mod fixed_rate_mahony;
 mod gyro;
 mod initial;
 mod interval;
@@ -20,6 +21,7 @@ use std::str::FromStr;
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
+pub use fixed_rate_mahony::{FixedRateMahonyFilter, DIRECTION_RANGE};
 pub use gyro::{integrate_midpoint, GyroFilter};
 pub use initial::{initial_orientation, UPSIDE_DOWN_EPS};
 pub use interval::{GyroSampling, IntegrationParams};

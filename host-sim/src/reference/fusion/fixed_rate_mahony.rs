@@ -1,0 +1,72 @@
+//! Mahony's filter at one fixed sample period (ALGORITHMS.md § Mahony at a fixed rate),
+//! the f64 twin of the core's `FixedRateMahony`: the equations of the `ahrs` crate's
+//! `Mahony::update_imu`, with the clamped integral of [`MahonyParams`]:
+//!
+//! ```text
+//! v   = R(q)ᵀ ẑ
+//! e   = â × v                           (0 for |a| outside [0.125, 256) m/s²)
+//! b_I = clamp(b_I + k_i·dt·e, ±limit)
+//! q   ← normalise(q + ½ q ⊗ (0, ω + k_p·e + b_I)·dt)
+//! ```
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use super::initial::initial_orientation;
+use super::{predicted_up, MahonyParams};
+
+/// The specific-force magnitudes (m/s²) that give a direction: below, free fall; from
+/// the upper bound on, a sensor beyond any full-scale range.
+pub const DIRECTION_RANGE: (f64, f64) = (0.125, 256.0);
+
+/// The fixed-rate Mahony filter in f64.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedRateMahonyFilter {
+    params: MahonyParams,
+    dt: f64,
+    q: Quaternion<f64>,
+    integral: Vector3<f64>,
+}
+
+impl FixedRateMahonyFilter {
+    /// A filter with `params` at the sample period `dt` (s), at the identity.
+    pub fn new(params: MahonyParams, dt: f64) -> Self {
+        FixedRateMahonyFilter {
+            params,
+            dt,
+            q: Quaternion::identity(),
+            integral: Vector3::zeros(),
+        }
+    }
+
+    /// Aligns the orientation with an accelerometer reading (the first sample's).
+    pub fn align(&mut self, accel: Option<Vector3<f64>>) {
+        self.q = initial_orientation(accel).into_inner();
+    }
+
+    /// One sample: ω (rad/s) and the specific force a (m/s²), camera axes.
+    pub fn step(&mut self, gyro: Vector3<f64>, accel: Vector3<f64>) {
+        let p = self.params;
+        let n = accel.norm();
+        let e = if (DIRECTION_RANGE.0..DIRECTION_RANGE.1).contains(&n) {
+            (accel / n).cross(&predicted_up(&self.q))
+        } else {
+            Vector3::zeros()
+        };
+        let lim = p.integral_limit;
+        self.integral = (self.integral + p.ki * self.dt * e).map(|b| b.clamp(-lim, lim));
+        let w = gyro + p.kp * e + self.integral;
+        let dq = self.q * Quaternion::from_imag(w) * (0.5 * self.dt);
+        let q = self.q + dq;
+        self.q = q / q.norm();
+    }
+
+    /// The orientation R_wc.
+    pub fn orientation(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::new_normalize(self.q)
+    }
+
+    /// The integral term b_I, rad/s.
+    pub fn integral(&self) -> Vector3<f64> {
+        self.integral
+    }
+}
