@@ -9,15 +9,20 @@
 //! dev-dependencies, because this command — part of the shipped CLI — runs them; none of
 //! them is linked into the core or the firmware. 6D runs use gyro + accelerometer; 9D
 //! runs add the magnetometer (vqf, madgwick and the peers; mahony and gyro have no
-//! magnetometer term in gyrowarp). Metric: [`crate::broad::metric`]. No parameter is
-//! set per trial.
+//! magnetometer term in gyrowarp). `mahony-fixed-rate` is the FIFO form of Mahony
+//! (`FixedRateMahony`, default gains, BROAD's period; no rest detector) and its f64 twin:
+//! the arithmetic of the `ahrs` Mahony. Metric: [`crate::broad::metric`]. No parameter
+//! is set per trial.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use gyrowarp_core::fusion::{AnyFilter, FilterKind, FusionParams, GyroSample, OrientationFilter};
+use gyrowarp_core::fusion::{
+    AnyFilter, FilterKind, FixedRateMahony, FusionParams, GyroSample, MahonyParams,
+    OrientationFilter,
+};
 use gyrowarp_core::imu::ImuSample;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -25,8 +30,8 @@ use serde::Serialize;
 use super::common::progress;
 use crate::broad::{list_trials, read_trial, trial_errors, ErrorAngles, Trial, BROAD_RATE_HZ};
 use crate::reference::fusion::{
-    FilterKind as RefKind, FilterParams, GyroSampling, IntegrationParams, ReferenceFilter,
-    VqfFilter, VqfParams,
+    FilterKind as RefKind, FilterParams, FixedRateMahonyFilter, GyroSampling, IntegrationParams,
+    ReferenceFilter, VqfFilter, VqfParams,
 };
 
 /// Arguments of `bench-fusion`.
@@ -227,6 +232,52 @@ fn vqf_rs_run(tr: &Trial, dt: f64) -> Run {
     (q6, Some(q9))
 }
 
+/// The longest interval the fixed-rate Mahony (core and twin) integrates as one period;
+/// a longer one holds the orientation (the core's `max_dt`).
+const FIXED_RATE_MAX_DT: f64 = 0.1;
+
+/// The fixed-rate Mahony (6D), the core's (`fixed`) or its f64 twin's, at the period
+/// `dt`. The twin gets the period the core holds (its Q32 seconds) and the samples as the
+/// core reads them, so the two differ by the core's arithmetic alone. A period the core
+/// refuses (an ODR of 128 Hz or less) gives NaN orientations, which the metric reports.
+fn fixed_rate_run(tr: &Trial, dt: f64, fixed: bool) -> Vec<[f64; 4]> {
+    let period = gyrowarp_core::time::Duration::from_secs_f64(dt);
+    let max_dt = gyrowarp_core::time::Duration::from_secs_f64(FIXED_RATE_MAX_DT);
+    let Ok(mut core) = FixedRateMahony::new(MahonyParams::DEFAULT, period, max_dt) else {
+        return vec![[f64::NAN; 4]; tr.len()];
+    };
+    let dt_q = period.to_secs_q32().unwrap_or(0) as f64 / 2f64.powi(32);
+    let p = MahonyParams::DEFAULT;
+    let mut twin = FixedRateMahonyFilter::new(
+        crate::reference::MahonyParams {
+            kp: p.kp.to_num(),
+            ki: p.ki.to_num(),
+            integral_limit: p.integral_limit.to_num(),
+        },
+        dt_q,
+    );
+    let mut out = Vec::with_capacity(tr.len());
+    for k in 0..tr.len() {
+        let s = ImuSample::from_f64(tr.t[k], tr.gyro[k], Some(tr.accel[k]), None);
+        if fixed {
+            let _ = core.update(&s);
+            out.push(core.orientation().to_f64());
+            continue;
+        }
+        let a = s.accel.map(|a| Vector3::from(a.to_f64()));
+        if k == 0 {
+            twin.align(a);
+        } else if tr.t[k] - tr.t[k - 1] <= FIXED_RATE_MAX_DT {
+            twin.step(
+                Vector3::from(s.gyro.to_f64()),
+                a.unwrap_or_else(Vector3::zeros),
+            );
+        }
+        out.push(uq(&twin.orientation()));
+    }
+    out
+}
+
 /// Rz(90°): from ahrs's north-west-up earth frame to ENU.
 const NWU_TO_ENU: [f64; 4] = [
     std::f64::consts::FRAC_1_SQRT_2,
@@ -290,15 +341,17 @@ fn imu_fusion_run(tr: &Trial, dt: f64, mag: bool) -> Vec<[f64; 4]> {
 }
 
 /// The estimators, in table order: (label, implementation, uses a magnetometer run).
-const ESTIMATORS: [(&str, Impl); 13] = [
+const ESTIMATORS: [(&str, Impl); 15] = [
     ("gyro", Impl::Fixed),
     ("mahony", Impl::Fixed),
     ("madgwick", Impl::Fixed),
     ("vqf", Impl::Fixed),
+    ("mahony-fixed-rate", Impl::Fixed),
     ("gyro", Impl::F64),
     ("mahony", Impl::F64),
     ("madgwick", Impl::F64),
     ("vqf", Impl::F64),
+    ("mahony-fixed-rate", Impl::F64),
     ("vqf-rs", Impl::Peer),
     ("ahrs-madgwick", Impl::Peer),
     ("ahrs-mahony", Impl::Peer),
@@ -307,7 +360,7 @@ const ESTIMATORS: [(&str, Impl); 13] = [
 ];
 
 fn estimators() -> &'static [(&'static str, Impl)] {
-    &ESTIMATORS[..12]
+    &ESTIMATORS[..14]
 }
 
 /// Runs one estimator; returns (6D run, 9D run, ns per sample).
@@ -316,6 +369,7 @@ fn run_one(label: &str, imp: Impl, tr: &Trial, opt: &BenchOptions) -> (Run, f64)
     let mp = opt.midpoint;
     let start = Instant::now();
     let (six, nine, runs) = match (label, imp) {
+        ("mahony-fixed-rate", imp) => (fixed_rate_run(tr, dt, imp == Impl::Fixed), None, 1.0),
         (name, Impl::Fixed) => {
             let kind = FilterKind::from_name(name).unwrap_or(FilterKind::Gyro);
             match kind {
