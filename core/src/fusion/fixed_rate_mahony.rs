@@ -16,10 +16,12 @@
 //! the actual interval through the exponential map with error feedback: dt is the
 //! constant ODR period, the step is first order (the ODR is ≥ 128 Hz, so
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
-//! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M),
-//! so an update is about a hundred instructions. The rounding is to nearest: its errors
-//! are unbiased and do not drift (a truncating multiply loses half a unit per product,
-//! a steady rotation of about 10⁻⁶ rad/s at 1 kHz).
+//! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
+//! of them per update: about 140 instructions on a Cortex-M4F (docs/on-target.md,
+//! `mahony_fixed_rate`). The rounding is to nearest, and every constant factor is odd so
+//! that no product meets a tie: the errors are unbiased and do not drift (a truncating
+//! multiply loses half a unit per product, a steady rotation of the order of 10⁻⁶ rad/s
+//! at 1 kHz).
 //!
 //! The Q formats of the update (raw i32 bits; x_Qn means x·2ⁿ):
 //!
@@ -60,7 +62,7 @@ const RSQRT_SEED: [i32; 256] = {
 
 /// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the bin's seed y₀ and one Newton
 /// step y = y₀ + y₀(1 − x y₀²)/2, whose relative error is (3/2)δ² ≤ 2.3·10⁻⁵ (the
-/// correction's gain is off by that fraction at most; 0.3·10⁻⁵ on average).
+/// correction's gain is off by that fraction at most).
 #[inline(always)]
 fn rsqrt(n: u32) -> i32 {
     // n >> 24 < 256: the index is always in the table.
