@@ -3,14 +3,16 @@
 
 use anyhow::{bail, Context};
 use gyrowarp_core::fusion::{
-    AnyFilter, CameraMotion, FilterKind, FusionParams, OrientationFilter, Update,
+    AnyFilter, CameraMotion, FilterKind, FixedRateError, FixedRateMahony, FusionParams,
+    MahonyParams, OrientationFilter, Update,
 };
 use gyrowarp_core::imu::{Calibration, CalibrationConfig, ImuAxes, ImuSample, LowpassInverse};
-use gyrowarp_core::time::Instant;
+use gyrowarp_core::time::{Duration, Instant};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
 use indicatif::ProgressBar;
 
 use crate::dataset::{CameraModel, FrameRecord, ImuRecord};
+use crate::reference::fusion::FixedRateMahonyFilter;
 
 /// The core's calibration and clock map from a camera model.
 pub fn core_calibration(cam: &CameraModel) -> anyhow::Result<(Calibration, TimeMap)> {
@@ -197,6 +199,28 @@ pub fn angle_between(a: [f64; 4], b: [f64; 4]) -> f64 {
 /// Maps the core's filter names to the core's enum.
 pub fn core_kind(name: &str) -> Option<FilterKind> {
     FilterKind::from_name(name)
+}
+
+/// The core's fixed-rate Mahony and its f64 twin with the same gains (the twin's read
+/// from the core's Q16.16 and Q25) and period (the core's Q32 seconds), so that the two
+/// differ by the core's arithmetic alone.
+pub fn fixed_rate_mahony_pair(
+    p: MahonyParams,
+    period: Duration,
+    max_dt: Duration,
+) -> Result<(FixedRateMahony, FixedRateMahonyFilter), FixedRateError> {
+    let core = FixedRateMahony::new(p, period, max_dt)?;
+    let dt = period.to_secs_q32().unwrap_or(0) as f64 / 2f64.powi(32);
+    let twin = FixedRateMahonyFilter::new(
+        crate::reference::MahonyParams {
+            kp: p.kp.to_num(),
+            ki: p.ki.to_num(),
+            integral_limit: p.integral_limit.to_num(),
+        },
+        dt,
+        max_dt.as_secs_f64(),
+    );
+    Ok((core, twin))
 }
 
 #[cfg(test)]

@@ -5,14 +5,13 @@
 //! `FixedRateMahonyFilter`.
 
 use fixed::types::I16F16;
-use gyrowarp_core::fusion::{FixedRateMahony, MahonyParams, OrientationFilter};
+use gyrowarp_core::fusion::{MahonyParams, OrientationFilter};
 use gyrowarp_core::imu::ImuSample;
 use gyrowarp_core::math::Rate;
 use gyrowarp_core::time::Duration;
 use gyrowarp_sim::cli::common::Fusion;
 use gyrowarp_sim::cli::compare::compare_orientations;
-use gyrowarp_sim::reference::fusion::FixedRateMahonyFilter;
-use gyrowarp_sim::reference::MahonyParams as RefParams;
+use gyrowarp_sim::core_run::fixed_rate_mahony_pair;
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector4};
 
@@ -125,32 +124,16 @@ fn fixed_rate_agreement(
         ki: I16F16::from_num(ki),
         integral_limit: Rate::from_num(0.125),
     };
-    let mut core =
-        FixedRateMahony::new(p, Duration::from_millis(1), Duration::from_millis(100)).unwrap();
-    // The twin gets the gains and the period the core holds (the gains as Q16.16, the
-    // period as its Q32 seconds), and the samples as the core reads them.
-    let dt = Duration::from_millis(1).to_secs_q32().unwrap() as f64 / 2f64.powi(32);
-    let mut twin = FixedRateMahonyFilter::new(
-        RefParams {
-            kp: p.kp.to_num(),
-            ki: p.ki.to_num(),
-            integral_limit: p.integral_limit.to_num(),
-        },
-        dt,
-    );
+    // The twin gets the gains and the period the core holds, and the samples as the
+    // core reads them.
+    let (mut core, mut twin) =
+        fixed_rate_mahony_pair(p, Duration::from_millis(1), Duration::from_millis(100)).unwrap();
     let (mut worst, mut sum2) = (0f64, 0f64);
-    for (k, r) in ds.imu.iter().enumerate() {
+    for r in &ds.imu {
         let s = ImuSample::from_f64(r.t, r.gyro, r.accel, None);
         core.update(&s).unwrap();
         let a = s.accel.map(|a| Vector3::from(a.to_f64()));
-        if k == 0 {
-            twin.align(a);
-        } else {
-            twin.step(
-                Vector3::from(s.gyro.to_f64()),
-                a.unwrap_or_else(Vector3::zeros),
-            );
-        }
+        twin.update(r.t, Vector3::from(s.gyro.to_f64()), a);
         let [w, x, y, z] = core.orientation().to_f64();
         let qc = UnitQuaternion::from_quaternion(Quaternion::from(Vector4::new(x, y, z, w)));
         let d = qc.angle_to(&twin.orientation()).to_degrees() * 3600.0;

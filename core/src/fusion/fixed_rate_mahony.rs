@@ -17,7 +17,7 @@
 //! constant ODR period, the step is first order (the ODR is ≥ 128 Hz, so
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
 //! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
-//! of them per update: about 140 instructions on a Cortex-M4F (docs/on-target.md,
+//! of them per update: about 150 instructions on a Cortex-M4F (docs/on-target.md,
 //! `mahony_fixed_rate`). The rounding is to nearest, and every constant factor is odd so
 //! that no product meets a tie: the errors are unbiased and do not drift (a truncating
 //! multiply loses half a unit per product, a steady rotation of the order of 10⁻⁶ rad/s
@@ -44,32 +44,22 @@ use super::initial::initial_orientation;
 use super::mahony::MahonyParams;
 use super::{FusionError, OrientationFilter, Update};
 
+use crate::math::q::seed_fine;
 use crate::math::wide::{leading_zeros, mul_hi_round as mulhr};
 
-/// 1/√x at the centre of each of the 192 bins x ∈ [i/64, (i + 1)/64), i = 64 … 255, in
-/// Q30: 2³³/√(i + ½) = √(2⁶⁷/(2i + 1)) (< 2³⁰). Indices 0 … 63, where no x ∈ [1, 4)
-/// falls, repeat bin 64. A seed is within δ ≤ 1/258 of the root (half a bin over 2x).
-const RSQRT_SEED: [i32; 256] = {
-    let mut t = [0i32; 256];
-    let mut i = 0;
-    while i < 256 {
-        let b = if i < 64 { 64 } else { i as u128 };
-        t[i] = ((1u128 << 67) / (2 * b + 1)).isqrt() as i32;
-        i += 1;
-    }
-    t
-};
-
-/// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the bin's seed y₀ and one Newton
-/// step y = y₀ + y₀(1 − x y₀²)/2, whose relative error is (3/2)δ² ≤ 2.3·10⁻⁵ (the
-/// correction's gain is off by that fraction at most).
+/// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the seed of
+/// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once) ([`seed_fine`], relative error
+/// δ ≤ 9.2·10⁻⁵) and one Newton step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit
+/// products, whose relative error is (3/2)δ² ≤ 1.3·10⁻⁸ plus the step's rounding (the
+/// correction's gain is off by that fraction at most). An n outside the range (no
+/// direction: the caller zeroes the gain) takes the seed of x = 1.
 #[inline(always)]
 fn rsqrt(n: u32) -> i32 {
-    // n >> 24 < 256: the index is always in the table.
-    let y0 = RSQRT_SEED[(n >> 24) as usize];
+    // y₀ ≤ 2³⁰ (1/√x ≤ 1): it fits i32.
+    let y0 = seed_fine(n.wrapping_sub(1 << 30)).unwrap_or(1 << 30) as i32;
     // x·y₀² in Q25 (x in Q29 = n/2, y₀² in Q28); ≈ 1.
     let u = mulhr((n >> 1) as i32, mulhr(y0, y0));
-    // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 0.01.
+    // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 2·10⁻⁴.
     y0 + mulhr(y0, ((1 << 25) - u) << 6)
 }
 
@@ -131,7 +121,6 @@ pub struct FixedRateMahony {
     k: Gains,
     /// The integral limit in [`Rate`] bits (Q25).
     limit: i32,
-    period: Duration,
     max_dt: Duration,
     /// The previous sample's instant (None before the first sample).
     last: Option<Instant>,
@@ -185,7 +174,6 @@ impl FixedRateMahony {
                 ki_over_kp_limit: odd(ratio as i64),
             },
             limit: lim as i32,
-            period,
             max_dt,
             last: None,
         })
@@ -203,11 +191,6 @@ impl FixedRateMahony {
             self.integral
                 .map(|b| ((b as i64 * self.limit as i64 + (1 << 30)) >> 31) as i32),
         )
-    }
-
-    /// The sample period the filter integrates per update.
-    pub fn period(&self) -> Duration {
-        self.period
     }
 
     /// One sample of the FIFO: gyro ω (rad/s) and specific force a (m/s²), camera axes.
@@ -338,7 +321,8 @@ mod tests {
 
     #[test]
     fn the_seed_table_and_one_newton_step_give_the_inverse_root() {
-        // Over x ∈ [1, 4): the relative error of y is below (3/2)(1/258)² ≈ 2.3·10⁻⁵.
+        // Over x ∈ [1, 4): the relative error of y is (3/2)(9.2·10⁻⁵)² ≈ 1.3·10⁻⁸ plus
+        // the rounding of the step's Q25 and Q30.
         let mut worst = 0f64;
         for k in 0..100_000u64 {
             let n = (1u64 << 30) + k * ((3u64 << 30) / 100_000);
@@ -346,7 +330,7 @@ mod tests {
             let y = rsqrt(n as u32) as f64 / (1u64 << 30) as f64;
             worst = worst.max((y * x.sqrt() - 1.0).abs());
         }
-        assert!(worst < 2.3e-5 && worst > 1e-7, "worst {worst}");
+        assert!(worst < 1e-7 && worst > 1e-10, "worst {worst}");
     }
 
     #[test]

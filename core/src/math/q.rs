@@ -426,16 +426,22 @@ pub fn inv_sqrt_q60(n: u64) -> Option<(i32, u32)> {
 /// gain k_p changed by as much.
 #[inline]
 pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
-    inv_sqrt_q60_steps::<1>(n, |off| {
-        // Cell (u − 1)·32 < 96, the position in 25 bits.
-        let idx = (off >> 25) as usize;
-        let pos = (off & ((1 << 25) - 1)) as i32;
-        let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
-            return None; // unreachable: idx ≤ 95
-        };
-        // |hi − lo| < 2^24, pos < 2^25: the product < 2^49.
-        Some((lo as i64 + (mul_i32(hi as i32 - lo as i32, pos) >> 25)) as u32)
-    })
+    inv_sqrt_q60_steps::<1>(n, seed_fine)
+}
+
+/// The seed of [`inv_sqrt_q60_once`] (and of the fixed-rate Mahony's direction) in the
+/// 97-entry [`INV_SQRT_FINE`] for off = u − 1 (Q30, [0, 3·2^30)): 1/√u in Q30 to 9.2·10⁻⁵
+/// relative, by linear interpolation; `None` for off ≥ 3·2^30.
+#[inline(always)]
+pub(crate) fn seed_fine(off: u32) -> Option<u32> {
+    // Cell (u − 1)·32 < 96, the position in 25 bits.
+    let idx = (off >> 25) as usize;
+    let pos = (off & ((1 << 25) - 1)) as i32;
+    let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
+        return None;
+    };
+    // |hi − lo| < 2^24, pos < 2^25: the product < 2^49.
+    Some((lo as i64 + (mul_i32(hi as i32 - lo as i32, pos) >> 25)) as u32)
 }
 
 /// The seed of [`inv_sqrt_q60`] in the 25-entry [`INV_SQRT_EDGES`] for off = u − 1

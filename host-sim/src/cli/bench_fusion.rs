@@ -20,8 +20,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use gyrowarp_core::fusion::{
-    AnyFilter, FilterKind, FixedRateMahony, FusionParams, GyroSample, MahonyParams,
-    OrientationFilter,
+    AnyFilter, FilterKind, FusionParams, GyroSample, MahonyParams, OrientationFilter,
 };
 use gyrowarp_core::imu::ImuSample;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -29,9 +28,10 @@ use serde::Serialize;
 
 use super::common::progress;
 use crate::broad::{list_trials, read_trial, trial_errors, ErrorAngles, Trial, BROAD_RATE_HZ};
+use crate::core_run::fixed_rate_mahony_pair;
 use crate::reference::fusion::{
-    FilterKind as RefKind, FilterParams, FixedRateMahonyFilter, GyroSampling, IntegrationParams,
-    ReferenceFilter, VqfFilter, VqfParams,
+    FilterKind as RefKind, FilterParams, GyroSampling, IntegrationParams, ReferenceFilter,
+    VqfFilter, VqfParams,
 };
 
 /// Arguments of `bench-fusion`.
@@ -237,45 +237,29 @@ fn vqf_rs_run(tr: &Trial, dt: f64) -> Run {
 const FIXED_RATE_MAX_DT: f64 = 0.1;
 
 /// The fixed-rate Mahony (6D), the core's (`fixed`) or its f64 twin's, at the period
-/// `dt`. The twin gets the period the core holds (its Q32 seconds) and the samples as the
-/// core reads them, so the two differ by the core's arithmetic alone. A period the core
-/// refuses (an ODR of 128 Hz or less) gives NaN orientations, which the metric reports.
+/// `dt`, from [`fixed_rate_mahony_pair`], on the samples as the core reads them. A period
+/// the core refuses (an ODR of 128 Hz or less) gives NaN orientations, which the metric
+/// reports.
 fn fixed_rate_run(tr: &Trial, dt: f64, fixed: bool) -> Vec<[f64; 4]> {
     let period = gyrowarp_core::time::Duration::from_secs_f64(dt);
     let max_dt = gyrowarp_core::time::Duration::from_secs_f64(FIXED_RATE_MAX_DT);
-    let Ok(mut core) = FixedRateMahony::new(MahonyParams::DEFAULT, period, max_dt) else {
+    let Ok((mut core, mut twin)) = fixed_rate_mahony_pair(MahonyParams::DEFAULT, period, max_dt)
+    else {
         return vec![[f64::NAN; 4]; tr.len()];
     };
-    let dt_q = period.to_secs_q32().unwrap_or(0) as f64 / 2f64.powi(32);
-    let p = MahonyParams::DEFAULT;
-    let mut twin = FixedRateMahonyFilter::new(
-        crate::reference::MahonyParams {
-            kp: p.kp.to_num(),
-            ki: p.ki.to_num(),
-            integral_limit: p.integral_limit.to_num(),
-        },
-        dt_q,
-    );
-    let mut out = Vec::with_capacity(tr.len());
-    for k in 0..tr.len() {
-        let s = ImuSample::from_f64(tr.t[k], tr.gyro[k], Some(tr.accel[k]), None);
-        if fixed {
-            let _ = core.update(&s);
-            out.push(core.orientation().to_f64());
-            continue;
-        }
-        let a = s.accel.map(|a| Vector3::from(a.to_f64()));
-        if k == 0 {
-            twin.align(a);
-        } else if tr.t[k] - tr.t[k - 1] <= FIXED_RATE_MAX_DT {
-            twin.step(
-                Vector3::from(s.gyro.to_f64()),
-                a.unwrap_or_else(Vector3::zeros),
-            );
-        }
-        out.push(uq(&twin.orientation()));
-    }
-    out
+    (0..tr.len())
+        .map(|k| {
+            let s = ImuSample::from_f64(tr.t[k], tr.gyro[k], Some(tr.accel[k]), None);
+            if fixed {
+                let _ = core.update(&s);
+                core.orientation().to_f64()
+            } else {
+                let a = s.accel.map(|a| Vector3::from(a.to_f64()));
+                twin.update(tr.t[k], Vector3::from(s.gyro.to_f64()), a);
+                uq(&twin.orientation())
+            }
+        })
+        .collect()
 }
 
 /// Rz(90°): from ahrs's north-west-up earth frame to ENU.

@@ -23,24 +23,42 @@ pub const DIRECTION_RANGE: (f64, f64) = (0.125, 256.0);
 pub struct FixedRateMahonyFilter {
     params: MahonyParams,
     dt: f64,
+    max_dt: f64,
     q: Quaternion<f64>,
     integral: Vector3<f64>,
+    /// The previous sample's time, s (None before the first).
+    last: Option<f64>,
 }
 
 impl FixedRateMahonyFilter {
-    /// A filter with `params` at the sample period `dt` (s), at the identity.
-    pub fn new(params: MahonyParams, dt: f64) -> Self {
+    /// A filter with `params` at the sample period `dt` (s), at the identity; [`update`]
+    /// holds the orientation over an interval longer than `max_dt` (s).
+    ///
+    /// [`update`]: Self::update
+    pub fn new(params: MahonyParams, dt: f64, max_dt: f64) -> Self {
         FixedRateMahonyFilter {
             params,
             dt,
+            max_dt,
             q: Quaternion::identity(),
             integral: Vector3::zeros(),
+            last: None,
         }
     }
 
-    /// Aligns the orientation with an accelerometer reading (the first sample's).
-    pub fn align(&mut self, accel: Option<Vector3<f64>>) {
-        self.q = initial_orientation(accel).into_inner();
+    /// One sample of a logged stream at time `t` (s): the first aligns the orientation
+    /// with its accelerometer reading; a later one is one [`step`](Self::step) of the
+    /// period (without a reading, of the gyro alone), except after an interval over
+    /// `max_dt`, where the orientation is held; a time not after the previous one is
+    /// ignored.
+    pub fn update(&mut self, t: f64, gyro: Vector3<f64>, accel: Option<Vector3<f64>>) {
+        match self.last {
+            None => self.q = initial_orientation(accel).into_inner(),
+            Some(last) if t <= last => return,
+            Some(last) if t - last > self.max_dt => {}
+            Some(_) => self.step(gyro, accel.unwrap_or_else(Vector3::zeros)),
+        }
+        self.last = Some(t);
     }
 
     /// One sample: ω (rad/s) and the specific force a (m/s²), camera axes.
