@@ -141,7 +141,8 @@ def main():
       "measured beside it for comparison — the headline rows stay the default "
       "configuration; `mahony_fixed_rate` is the core's `FixedRateMahony::step` (the "
       "FIFO form: one fixed period, first-order step, rounding 32-bit products; default "
-      "gains k_p = 0.5, k_i = 2⁻⁷) at rest and in motion. Frames: 1280 × 720, "
+      "gains k_p = 0.5, k_i = 2⁻⁷) at rest and in motion, and `mahony_fixed_rate_p` the "
+      "same at the peer's own gains (k_i = 0). Frames: 1280 × 720, "
       "f = 1000 px, 20 ms readout, a 10 rad/s rotation (the stress case of "
       "docs/warp-accuracy.md; the `_1rad` rows: the same at 1 rad/s, a moderate motion), "
       "4 frames 3 ms apart; the virtual orientation from the core's "
@@ -179,6 +180,11 @@ def main():
           f"instructions, target ≤ {M4F_MAHONY_MAX}: "
           + ("met" if fx <= M4F_MAHONY_MAX else f"{fx / M4F_MAHONY_MAX:.2f}× over")
           + f"; the f32 peer on the FPU: {mean(m4, 'ahrs_mahony_f32'):,.0f}")
+    fp = mean(m4, "mahony_fixed_rate_p")
+    if fp:
+        p(f"- The same at the ahrs peer's own gains (k_i = 0: no integral term, "
+          f"`mahony_fixed_rate_p`): {fp:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
+          + ("met" if fp <= M4F_MAHONY_MAX else f"{fp / M4F_MAHONY_MAX:.2f}× over"))
     warp = sum(mean(m4, r) for r in ("knots", "strips_32", "mesh_16px_sparse"))
     p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px sparse mesh, 1280 × 720, the "
       f"issue's budget): {warp:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
@@ -201,6 +207,13 @@ def main():
         r = q / c
         p(f"- Cortex-M0 Mahony at the FIFO's fixed rate (`mahony_fixed_rate`): {c:,.0f} "
           f"instructions vs ahrs f32 {q:,.0f}: {r:.2f}× fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
+          + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
+    c, q = mean(m0, "mahony_fixed_rate_p"), mean(m0, "ahrs_mahony_f32")
+    if c:
+        r = q / c
+        p(f"- Cortex-M0 the same at the ahrs peer's own gains (k_i = 0, `mahony_fixed_rate_p`: "
+          f"the like-for-like row): {c:,.0f} instructions vs ahrs f32 {q:,.0f}: {r:.2f}× "
+          f"fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
           + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
     c, q = mean(m0, "mahony_norest"), mean(m0, "ahrs_mahony_f32")
     if c:

@@ -19,6 +19,7 @@ use core::fmt;
 use core::hint::black_box;
 use core::sync::atomic::{compiler_fence, AtomicU8, Ordering};
 
+use fixed::types::I16F16;
 use gyrowarp_core::camera::{Camera, CameraConfig, CameraError};
 use gyrowarp_core::fusion::{
     AnyFilter, FilterKind, FixedRateMahony, MahonyParams, OrientationFilter,
@@ -97,6 +98,9 @@ pub const VQF_9D: Region = region(13, "vqf_9d", "update");
 /// sample (no time handling, no rest detector: what the `ahrs` peer's `update_imu` does),
 /// at rest and in motion.
 pub const MAHONY_FIXED_RATE: Region = region(14, "mahony_fixed_rate", "update");
+/// [`MAHONY_FIXED_RATE`] at the `ahrs` peer's own gains (k_p = 0.5, k_i = 0: no integral
+/// term, which the step then skips), at rest and in motion: the like-for-like row.
+pub const MAHONY_FIXED_RATE_P: Region = region(15, "mahony_fixed_rate_p", "update");
 /// The synthetic field of [`VQF_9D`], µT: horizontal (north) and vertical (up).
 pub const FIELD_UT: (i16, i16) = (25, -43);
 /// The frame's orientation knots in source time ([`Knots::new`], [`DEFAULT_KNOTS`]
@@ -131,7 +135,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 27] = [
+pub const REGIONS: [Region; 28] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -146,6 +150,7 @@ pub const REGIONS: [Region; 27] = [
     AHRS_MAHONY,
     MAHONY_NO_REST,
     MAHONY_FIXED_RATE,
+    MAHONY_FIXED_RATE_P,
     VQF_9D,
     SMOOTHER,
     KNOTS,
@@ -233,20 +238,29 @@ pub struct FilterOutcome {
     pub q_mahony_no_rest: Quat,
     /// Final orientation of the fixed-rate Mahony ([`MAHONY_FIXED_RATE`]).
     pub q_mahony_fixed_rate: Quat,
+    /// Final orientation of the fixed-rate Mahony at k_i = 0 ([`MAHONY_FIXED_RATE_P`]).
+    pub q_mahony_fixed_rate_p: Quat,
     /// Rejected samples over all filters (should be 0).
     pub rejected: u32,
 }
 
-/// The fixed-rate Mahony at the stream's period, with the default gains (those of the
-/// `ahrs` peer's k_p = 0.5; its k_i of 2⁻⁷ is within its bound k_p·limit/2).
-fn fixed_rate_mahony(cfg: FilterBench) -> FixedRateMahony {
+/// The fixed-rate Mahony at the stream's period with the gains `p`: the default ones
+/// (the `ahrs` peer's k_p = 0.5; k_i = 2⁻⁷, within its bound k_p·limit/2), or the peer's
+/// own (k_i = 0).
+fn fixed_rate_mahony(cfg: FilterBench, p: MahonyParams) -> FixedRateMahony {
     let period = Duration::from_micros(cfg.stream.period_us as i64);
-    // The defaults at a 1 kHz stream are within every bound of `FixedRateMahony::new`.
-    match FixedRateMahony::new(MahonyParams::DEFAULT, period, Duration::from_millis(100)) {
+    // These gains at a 1 kHz stream are within every bound of `FixedRateMahony::new`.
+    match FixedRateMahony::new(p, period, Duration::from_millis(100)) {
         Ok(f) => f,
         Err(_) => panic!("the bench stream's period is outside the fixed-rate filter's range"),
     }
 }
+
+/// The `ahrs` peer's Mahony gains: k_p = 0.5 (the core's default), k_i = 0.
+const PEER_MAHONY: MahonyParams = MahonyParams {
+    ki: I16F16::ZERO,
+    ..MahonyParams::DEFAULT
+};
 
 /// The scenario's samples: (index, the stream's sample, its raw sample with the timer
 /// extended to an [`Instant`]).
@@ -274,7 +288,10 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
     let calibration = Calibration::IDENTITY;
     let mut filters = FilterKind::ALL.map(|k| AnyFilter::new(k, true));
     let mut no_rest = AnyFilter::new(FilterKind::Mahony, false);
-    let mut fixed_rate = fixed_rate_mahony(cfg);
+    let mut fixed_rate = [
+        fixed_rate_mahony(cfg, MahonyParams::DEFAULT),
+        fixed_rate_mahony(cfg, PEER_MAHONY),
+    ];
     let mut rejected = 0u32;
     for (k, _, raw) in raw_samples(cfg) {
         let phase = cfg.phase(k);
@@ -301,21 +318,27 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
         // The FIFO form: the first sample through the stream interface (the initial
         // alignment), every later one a step of the period.
         let accel = imu.accel.unwrap_or(Vec3::from_bits([0; 3]));
-        if phase.is_some() {
-            measure(MAHONY_FIXED_RATE, || {
-                black_box(&mut fixed_rate).step(black_box(&imu.gyro), black_box(&accel))
-            });
-        } else if k == 0 {
-            rejected += u32::from(fixed_rate.update(&imu).is_err());
-        } else {
-            fixed_rate.step(&imu.gyro, &accel);
+        for (f, region) in fixed_rate
+            .iter_mut()
+            .zip([MAHONY_FIXED_RATE, MAHONY_FIXED_RATE_P])
+        {
+            if phase.is_some() {
+                measure(region, || {
+                    black_box(&mut *f).step(black_box(&imu.gyro), black_box(&accel))
+                });
+            } else if k == 0 {
+                rejected += u32::from(f.update(&imu).is_err());
+            } else {
+                f.step(&imu.gyro, &accel);
+            }
         }
         peer(&imu, phase.is_some());
     }
     FilterOutcome {
         q: core::array::from_fn(|i| filters[i].orientation()),
         q_mahony_no_rest: no_rest.orientation(),
-        q_mahony_fixed_rate: fixed_rate.orientation(),
+        q_mahony_fixed_rate: fixed_rate[0].orientation(),
+        q_mahony_fixed_rate_p: fixed_rate[1].orientation(),
         rejected,
     }
 }

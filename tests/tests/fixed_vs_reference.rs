@@ -153,10 +153,11 @@ fn fixed_rate_mahony_agrees_within_5_arcsec_over_ten_minutes_of_hover() {
 #[test]
 fn fixed_rate_mahony_agrees_within_5_arcsec_in_aggressive_fpv_flight() {
     // k_p = 2: a stiffer loop, so the accelerometer's disturbances in the flips reach the
-    // orientation and the correction's path is exercised hard.
-    for (kp, ki) in [(0.5, 0.0078125), (2.0, 0.1)] {
+    // orientation and the correction's path is exercised hard. k_i = 0: the step without
+    // its integral term (the ahrs peer's gains).
+    for (kp, ki) in [(0.5, 0.0078125), (2.0, 0.1), (0.5, 0.0)] {
         let (worst, rms) = fixed_rate_agreement(Scenario::Fpv, 120.0, 4, kp, ki);
-        eprintln!("fpv k_p {kp}: max {worst:.3} arcsec, rms {rms:.3}");
+        eprintln!("fpv k_p {kp} k_i {ki}: max {worst:.3} arcsec, rms {rms:.3}");
         assert!(
             worst < 5.0 && rms > 0.0,
             "k_p {kp}: max {worst} arcsec, rms {rms}"

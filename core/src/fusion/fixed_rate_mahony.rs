@@ -17,11 +17,21 @@
 //! constant ODR period, the step is first order (the ODR is ≥ 128 Hz, so
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
 //! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
-//! of them per update: about 150 instructions on a Cortex-M4F (docs/on-target.md,
-//! `mahony_fixed_rate`). The rounding is to nearest, and every constant factor is odd so
-//! that no product meets a tie: the errors are unbiased and do not drift (a truncating
+//! of them per update (45 with k_i = 0, whose integral term the step skips): about 150
+//! instructions on a Cortex-M4F (docs/on-target.md, `mahony_fixed_rate` and
+//! `mahony_fixed_rate_p`). The rounding is to nearest, and every constant factor is odd
+//! so that no product meets a tie: the errors are unbiased and do not drift (a truncating
 //! multiply loses half a unit per product, a steady rotation of the order of 10⁻⁶ rad/s
 //! at 1 kHz).
+//!
+//! A Cortex-M0 forms each of these products from four 16 × 16-bit MULS
+//! ([`mul_hi_round_halves`](crate::math::wide::mul_hi_round_halves)). Two forms there
+//! give the same bits with fewer: a square needs three
+//! ([`sqr_hi_round`](crate::math::wide::sqr_hi_round): |a|², |q|², v_z, the Newton
+//! step), and a factor that fits 16 bits two
+//! ([`mul_hi_round_mostly_short`](crate::math::wide::mul_hi_round_mostly_short), tested
+//! at run time: the renormalisation's −ε/2 and the integral's increment, both small in
+//! steady flight).
 //!
 //! The Q formats of the update (raw i32 bits; x_Qn means x·2ⁿ):
 //!
@@ -44,21 +54,23 @@ use super::initial::initial_orientation;
 use super::mahony::MahonyParams;
 use super::{FusionError, OrientationFilter, Update};
 
-use crate::math::q::seed_fine;
-use crate::math::wide::{leading_zeros, mul_hi_round as mulhr};
+use crate::math::q::seed_fine_short;
+use crate::math::wide::{
+    leading_zeros, mul_hi_round as mulhr, mul_hi_round_mostly_short as mulhr_s, sqr_hi_round as sqr,
+};
 
 /// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the seed of
-/// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once) ([`seed_fine`], relative error
-/// δ ≤ 9.2·10⁻⁵) and one Newton step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit
+/// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once), interpolated in one
+/// 16-bit product ([`seed_fine_short`], relative error δ ≤ 9.3·10⁻⁵) and one Newton step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit
 /// products, whose relative error is (3/2)δ² ≤ 1.3·10⁻⁸ plus the step's rounding (the
 /// correction's gain is off by that fraction at most). An n outside the range (no
 /// direction: the caller zeroes the gain) takes the seed of x = 1.
 #[inline(always)]
 fn rsqrt(n: u32) -> i32 {
     // y₀ ≤ 2³⁰ (1/√x ≤ 1): it fits i32.
-    let y0 = seed_fine(n.wrapping_sub(1 << 30)).unwrap_or(1 << 30) as i32;
+    let y0 = seed_fine_short(n.wrapping_sub(1 << 30)).unwrap_or(1 << 30) as i32;
     // x·y₀² in Q25 (x in Q29 = n/2, y₀² in Q28); ≈ 1.
-    let u = mulhr((n >> 1) as i32, mulhr(y0, y0));
+    let u = mulhr((n >> 1) as i32, sqr(y0));
     // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 2·10⁻⁴.
     y0 + mulhr(y0, ((1 << 25) - u) << 6)
 }
@@ -201,9 +213,9 @@ impl FixedRateMahony {
         let k = self.k;
         let [ax, ay, az] = accel.to_bits();
         // n² = |a|²/2³² in Q14; each term ≤ 2³⁰, the sum < 2³² as u32.
-        let n2 = (mulhr(ax, ax) as u32)
-            .wrapping_add(mulhr(ay, ay) as u32)
-            .wrapping_add(mulhr(az, az) as u32);
+        let n2 = (sqr(ax) as u32)
+            .wrapping_add(sqr(ay) as u32)
+            .wrapping_add(sqr(az) as u32);
         // n² ∈ [2⁸, 2³⁰) ⇔ |a| ∈ [0.125, 256) m/s² ⇔ 2 ≤ clz ≤ 23.
         let lz = leading_zeros(n2);
         let valid = lz.wrapping_sub(2) < 22;
@@ -226,7 +238,7 @@ impl FixedRateMahony {
         let v = [
             mulhr(q1, q3) - mulhr(q0, q2),
             mulhr(q0, q1) + mulhr(q2, q3),
-            (1 << 27) - (mulhr(q1, q1) + mulhr(q2, q2)),
+            (1 << 27) - (sqr(q1) + sqr(q2)),
         ];
         // k_p·e·dt/2 = â' × v in Q32 (Q37 × Q27 / 2³²); |·| < 2⁻⁷.
         let hc = [
@@ -235,19 +247,29 @@ impl FixedRateMahony {
             mulhr(a[0], v[1]) - mulhr(a[1], v[0]),
         ];
         let w = gyro.to_bits();
-        // b_I += k_i·dt·e, clamped to ±limit by the saturation of its Q31.
-        let [b0, b1, b2] = self.integral;
-        let b = [
-            b0.saturating_add(mulhr(hc[0], k.ki_over_kp_limit)),
-            b1.saturating_add(mulhr(hc[1], k.ki_over_kp_limit)),
-            b2.saturating_add(mulhr(hc[2], k.ki_over_kp_limit)),
-        ];
-        self.integral = b;
         // h = ω'·dt/2 = ω·dt/2 + k_p·e·dt/2 + b_I·dt/2 in Q32: each term is bounded
         // (0.25, 2⁻⁷, 0.125), so the sum is within ±0.39.
-        let h0 = hc[0] + mulhr(w[0], k.half_dt) + mulhr(b[0], k.limit_half_dt);
-        let h1 = hc[1] + mulhr(w[1], k.half_dt) + mulhr(b[1], k.limit_half_dt);
-        let h2 = hc[2] + mulhr(w[2], k.half_dt) + mulhr(b[2], k.limit_half_dt);
+        let [mut h0, mut h1, mut h2] = [
+            hc[0] + mulhr(w[0], k.half_dt),
+            hc[1] + mulhr(w[1], k.half_dt),
+            hc[2] + mulhr(w[2], k.half_dt),
+        ];
+        // b_I += k_i·dt·e, clamped to ±limit by the saturation of its Q31. With k_i = 0
+        // b_I stays zero and its terms are skipped (the same bits). The increment's
+        // factor k_p·e·dt/2 is below 2¹⁵ raw for |e| < 0.03 rad at the default k_p: a
+        // 16-bit factor in steady flight.
+        if k.ki_over_kp_limit != 0 {
+            let [b0, b1, b2] = self.integral;
+            let b = [
+                b0.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[0])),
+                b1.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[1])),
+                b2.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[2])),
+            ];
+            self.integral = b;
+            h0 += mulhr(b[0], k.limit_half_dt);
+            h1 += mulhr(b[1], k.limit_half_dt);
+            h2 += mulhr(b[2], k.limit_half_dt);
+        }
         // q + q ⊗ (0, h): Q30 × Q32 / 2³² = Q30; |p| ≤ |q|·√(1 + |h|²) < 1.2.
         let p = [
             q0 - mulhr(q1, h0) - mulhr(q2, h1) - mulhr(q3, h2),
@@ -258,13 +280,15 @@ impl FixedRateMahony {
         // |p|² = 1 + ε in Q28; p·(1 − ε/2) is |p|⁻¹·p to O(ε²), and n(3 − n)²/4 ≤ 1 for
         // every n, so |q| never grows. −ε/2 in Q32 = (1 − |p|²)·2³¹.
         let [p0, p1, p2, p3] = p;
-        let n = mulhr(p0, p0) + mulhr(p1, p1) + mulhr(p2, p2) + mulhr(p3, p3);
+        let n = sqr(p0) + sqr(p1) + sqr(p2) + sqr(p3);
+        // |ε/2| < 2⁻¹⁷ (|h| < 3.9·10⁻³, |ω'| < 7.8 rad/s at 1 kHz) makes m a 16-bit
+        // factor: half the partial products on a Cortex-M0, the same value.
         let m = ((1 << 28) - n) << 3;
         self.q = [
-            p0 + mulhr(p0, m),
-            p1 + mulhr(p1, m),
-            p2 + mulhr(p2, m),
-            p3 + mulhr(p3, m),
+            p0 + mulhr_s(p0, m),
+            p1 + mulhr_s(p1, m),
+            p2 + mulhr_s(p2, m),
+            p3 + mulhr_s(p3, m),
         ];
     }
 }

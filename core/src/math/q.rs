@@ -429,19 +429,38 @@ pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
     inv_sqrt_q60_steps::<1>(n, seed_fine)
 }
 
-/// The seed of [`inv_sqrt_q60_once`] (and of the fixed-rate Mahony's direction) in the
-/// 97-entry [`INV_SQRT_FINE`] for off = u − 1 (Q30, [0, 3·2^30)): 1/√u in Q30 to 9.2·10⁻⁵
+/// The seed of [`inv_sqrt_q60_once`] in the 97-entry [`INV_SQRT_FINE`] for off = u − 1 (Q30, [0, 3·2^30)): 1/√u in Q30 to 9.2·10⁻⁵
 /// relative, by linear interpolation; `None` for off ≥ 3·2^30.
 #[inline(always)]
 pub(crate) fn seed_fine(off: u32) -> Option<u32> {
+    let (lo, d, pos) = fine_cell(off)?;
+    // |d| < 2^24, pos < 2^25: the product < 2^49.
+    Some((lo as i64 + (mul_i32(d, pos) >> 25)) as u32)
+}
+
+/// [`seed_fine`] with the interpolation in one 16 × 16-bit product (one MULS on
+/// Armv6-M): the difference to 16 bits (⌊d/2⁸⌋) and the position to 15 (⌊pos/2¹⁰⌋) add
+/// at most 7·10⁻⁷ to the chord's 9.2·10⁻⁵ relative. For a scale known to 10⁻⁴: the
+/// fixed-rate Mahony's gain.
+#[inline(always)]
+pub(crate) fn seed_fine_short(off: u32) -> Option<u32> {
+    let (lo, d, pos) = fine_cell(off)?;
+    // |d/2^8| < 2^16, pos/2^10 < 2^15: the product < 2^31.
+    Some(lo.wrapping_add_signed(((d >> 8) * (pos >> 10)) >> 7))
+}
+
+/// The cell of [`INV_SQRT_FINE`] that holds off = u − 1 (Q30): its left knot, the
+/// difference to the right one (−2^24 < d ≤ 0, 1/√u falls) and off's position in the
+/// cell in 25 bits; `None` for off ≥ 3·2^30.
+#[inline(always)]
+fn fine_cell(off: u32) -> Option<(u32, i32, i32)> {
     // Cell (u − 1)·32 < 96, the position in 25 bits.
     let idx = (off >> 25) as usize;
     let pos = (off & ((1 << 25) - 1)) as i32;
     let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
         return None;
     };
-    // |hi − lo| < 2^24, pos < 2^25: the product < 2^49.
-    Some((lo as i64 + (mul_i32(hi as i32 - lo as i32, pos) >> 25)) as u32)
+    Some((lo, hi as i32 - lo as i32, pos))
 }
 
 /// The seed of [`inv_sqrt_q60`] in the 25-entry [`INV_SQRT_EDGES`] for off = u − 1
@@ -557,6 +576,23 @@ mod tests {
             let want = (1.0 / u.sqrt()) * (1u64 << 30) as f64;
             assert!((s as f64 - want).abs() <= 0.5, "entry {i}: {s} vs {want}");
         }
+    }
+
+    #[test]
+    fn the_short_fine_seed_is_the_chord_to_seven_parts_in_ten_million() {
+        // Against the exact chord and against 1/√u, over 3·10⁵ points of [1, 4).
+        let (mut off_chord, mut off_root) = (0f64, 0f64);
+        for k in 0..300_000u64 {
+            let off = (k * ((3u64 << 30) / 300_000)) as u32;
+            let u = 1.0 + off as f64 / (1u64 << 30) as f64;
+            let short = seed_fine_short(off).unwrap() as f64;
+            let chord = seed_fine(off).unwrap() as f64;
+            off_chord = off_chord.max((short - chord).abs() / chord);
+            off_root = off_root.max((short / (1u64 << 30) as f64 * u.sqrt() - 1.0).abs());
+        }
+        assert!(off_chord < 7e-7, "from the chord {off_chord}");
+        assert!(off_root < 9.3e-5, "from 1/√u {off_root}");
+        assert_eq!(seed_fine_short(3 << 30), None);
     }
 
     #[test]

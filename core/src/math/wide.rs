@@ -264,6 +264,63 @@ pub const fn mul_hi_round_halves(a: i32, b: i32) -> i32 {
     a1 * b1 + (x >> 16) + (y >> 16) + (t >> 16)
 }
 
+/// round(a² / 2³²), ties up: [`mul_hi_round`] of a with itself, which on Armv6-M needs
+/// one partial product fewer ([`sqr_hi_round_halves`]).
+#[inline(always)]
+pub const fn sqr_hi_round(a: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        sqr_hi_round_halves(a)
+    }
+    #[cfg(not(armv6m))]
+    {
+        mul_hi_round(a, a)
+    }
+}
+
+/// [`sqr_hi_round`] from 16-bit halves (the Armv6-M form, exact; compiled everywhere so
+/// that the host tests check it): with x = a₁a₀ the two middle partial products of
+/// [`mul_hi_round_halves`] are one, a² + 2³¹ = (a₁² + 2⌊x/2¹⁶⌋)·2³² + t·2¹⁶ +
+/// (a₀² mod 2¹⁶) with t = ⌊a₀²/2¹⁶⌋ + 2(x mod 2¹⁶) + 2¹⁵ < 2¹⁸: three MULS.
+#[inline(always)]
+pub const fn sqr_hi_round_halves(a: i32) -> i32 {
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    // |x| ≤ 2¹⁵(2¹⁶ − 1) < 2³¹; a₀² < 2³² as u32; a₁² ≤ 2³⁰.
+    let x = a1 * a0;
+    let low = (a0 as u32).wrapping_mul(a0 as u32);
+    let t = (low >> 16) as i32 + ((x & 0xFFFF) << 1) + (1 << 15);
+    a1 * a1 + ((x >> 16) << 1) + (t >> 16)
+}
+
+/// [`mul_hi_round`] for a second factor that is usually small: the same value for every
+/// pair, and on Armv6-M two MULS instead of four when |b| ≤ 2¹⁵
+/// ([`mul_hi_round_by_short`]); for a correction that is tiny in steady flight.
+#[inline(always)]
+pub const fn mul_hi_round_mostly_short(a: i32, b: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        if b as i16 as i32 == b {
+            mul_hi_round_by_short(a, b as i16)
+        } else {
+            mul_hi_round_halves(a, b)
+        }
+    }
+    #[cfg(not(armv6m))]
+    {
+        mul_hi_round(a, b)
+    }
+}
+
+/// [`mul_hi_round`] for a 16-bit b from a's halves (the Armv6-M form, exact; compiled
+/// everywhere so that the host tests check it): with X = a₁b and Y = a₀b (|X| ≤ 2³⁰,
+/// |Y| < 2³¹), a·b + 2³¹ = (X + ⌊Y/2¹⁶⌋ + 2¹⁵)·2¹⁶ + (Y mod 2¹⁶), and the last term is
+/// below 2¹⁶, so the rounded high word is (X + ⌊Y/2¹⁶⌋ + 2¹⁵) >> 16: two MULS.
+#[inline(always)]
+pub const fn mul_hi_round_by_short(a: i32, b: i16) -> i32 {
+    let (a1, a0, b) = (a >> 16, a & 0xFFFF, b as i32);
+    (a1 * b + ((a0 * b) >> 16) + (1 << 15)) >> 16
+}
+
 /// [`mul_i32`] from 16-bit halves (the Armv6-M form; compiled everywhere so that the
 /// host tests check it).
 #[inline(always)]
@@ -320,6 +377,21 @@ mod tests {
             let (a, b) = ((s >> 32) as i32, s as i32);
             assert_eq!(mul_hi_round_halves(a, b), exact(a, b), "{a} × {b}");
             assert_eq!(mul_hi_round(a, b), exact(a, b));
+            assert_eq!(sqr_hi_round_halves(a), exact(a, a), "{a}²");
+            assert_eq!(sqr_hi_round(b), exact(b, b));
+            assert_eq!(
+                mul_hi_round_by_short(a, b as i16),
+                exact(a, b as i16 as i32)
+            );
+            assert_eq!(mul_hi_round_mostly_short(a, b), exact(a, b));
+            let small = (b >> 17) as i16 as i32;
+            assert_eq!(mul_hi_round_mostly_short(a, small), exact(a, small));
+        }
+        for &a in &edges {
+            assert_eq!(sqr_hi_round_halves(a), exact(a, a), "{a}²");
+            for b in [i16::MIN, -1, 0, 1, i16::MAX] {
+                assert_eq!(mul_hi_round_by_short(a, b), exact(a, b as i32));
+            }
         }
     }
 

@@ -142,6 +142,8 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
     writeln!(out, "check mahony_norest {w} {x} {y} {z}")?;
     let [w, x, y, z] = outcome.q_mahony_fixed_rate.to_bits();
     writeln!(out, "check mahony_fixed_rate {w} {x} {y} {z}")?;
+    let [w, x, y, z] = outcome.q_mahony_fixed_rate_p.to_bits();
+    writeln!(out, "check mahony_fixed_rate_p {w} {x} {y} {z}")?;
     writeln!(out, "check rejected {}", outcome.rejected)?;
     // The 9D VQF: a pass of its own over the same stream, with the magnetometer.
     let v9 = bench::run_vqf_9d(cfg);
