@@ -61,9 +61,10 @@ use crate::math::wide::{
 
 /// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the seed of
 /// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once), interpolated in one
-/// 16-bit product ([`seed_fine_short`], relative error δ ≤ 9.3·10⁻⁵) and one Newton step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit
-/// products, whose relative error is (3/2)δ² ≤ 1.3·10⁻⁸ plus the step's rounding (the
-/// correction's gain is off by that fraction at most). An n outside the range (no
+/// 16-bit product ([`seed_fine_short`], relative error δ ≤ 9.3·10⁻⁵), and one Newton
+/// step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit products, whose relative error is
+/// (3/2)δ² ≤ 1.3·10⁻⁸ plus the step's rounding (the correction's gain is off by that
+/// fraction at most). An n outside the range (no
 /// direction: the caller zeroes the gain) takes the seed of x = 1.
 #[inline(always)]
 fn rsqrt(n: u32) -> i32 {
