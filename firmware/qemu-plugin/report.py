@@ -170,21 +170,21 @@ def main():
     p("")
     p("Against issue 7's numbers:")
     p("")
-    mh = mean(m4, "mahony")
-    p(f"- Cortex-M4F Mahony update: {mh:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
-      + ("met" if mh <= M4F_MAHONY_MAX else f"{mh / M4F_MAHONY_MAX:.1f}× over"))
+    def m4f_mahony(what, n, digits):
+        # An update's count against the M4F's Mahony budget.
+        return (f"- {what}: {n:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
+                + ("met" if n <= M4F_MAHONY_MAX else f"{n / M4F_MAHONY_MAX:.{digits}f}× over"))
+
+    p(m4f_mahony("Cortex-M4F Mahony update", mean(m4, "mahony"), 1))
     fx = mean(m4, "mahony_fixed_rate")
     if fx:
-        p(f"- Cortex-M4F Mahony at the FIFO's fixed rate (`FixedRateMahony::step`: no time "
-          f"handling and no rest detector, as the ahrs peer's `update_imu`): {fx:,.0f} "
-          f"instructions, target ≤ {M4F_MAHONY_MAX}: "
-          + ("met" if fx <= M4F_MAHONY_MAX else f"{fx / M4F_MAHONY_MAX:.2f}× over")
+        p(m4f_mahony("Cortex-M4F Mahony at the FIFO's fixed rate (`FixedRateMahony::step`: no "
+                     "time handling and no rest detector, as the ahrs peer's `update_imu`)", fx, 2)
           + f"; the f32 peer on the FPU: {mean(m4, 'ahrs_mahony_f32'):,.0f}")
     fp = mean(m4, "mahony_fixed_rate_p")
     if fp:
-        p(f"- The same at the ahrs peer's own gains (k_i = 0: no integral term, "
-          f"`mahony_fixed_rate_p`): {fp:,.0f} instructions, target ≤ {M4F_MAHONY_MAX}: "
-          + ("met" if fp <= M4F_MAHONY_MAX else f"{fp / M4F_MAHONY_MAX:.2f}× over"))
+        p(m4f_mahony("The same at the ahrs peer's own gains (k_i = 0: no integral term, "
+                     "`mahony_fixed_rate_p`)", fp, 2))
     warp = sum(mean(m4, r) for r in ("knots", "strips_32", "mesh_16px_sparse"))
     p(f"- Cortex-M4F warp of a frame (knots + 32 strips + 16-px sparse mesh, 1280 × 720, the "
       f"issue's budget): {warp:,.0f} instructions, target ≤ {M4F_FRAME_MAX:,}: "
@@ -196,25 +196,21 @@ def main():
     fr = mean(m4, "frame_total")
     p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px sparse mesh): "
       f"{fr:,.0f} instructions.")
-    for core_name, peer in (("mahony", "ahrs_mahony_f32"), ("madgwick", "ahrs_madgwick_f32")):
+    def m0_against_peer(what, core_name, peer):
+        # An M0 update's count against the ahrs peer's, and the ratio's target.
         c, q = mean(m0, core_name), mean(m0, peer)
-        r = q / c
-        p(f"- Cortex-M0 {core_name}: {c:,.0f} instructions vs ahrs f32 {q:,.0f}: "
-          f"{r:.2f}× fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
-          + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
-    c, q = mean(m0, "mahony_fixed_rate"), mean(m0, "ahrs_mahony_f32")
-    if c:
-        r = q / c
-        p(f"- Cortex-M0 Mahony at the FIFO's fixed rate (`mahony_fixed_rate`): {c:,.0f} "
-          f"instructions vs ahrs f32 {q:,.0f}: {r:.2f}× fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
-          + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
-    c, q = mean(m0, "mahony_fixed_rate_p"), mean(m0, "ahrs_mahony_f32")
-    if c:
-        r = q / c
-        p(f"- Cortex-M0 the same at the ahrs peer's own gains (k_i = 0, `mahony_fixed_rate_p`: "
-          f"the like-for-like row): {c:,.0f} instructions vs ahrs f32 {q:,.0f}: {r:.2f}× "
-          f"fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
-          + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
+        if c:
+            r = q / c
+            p(f"- Cortex-M0 {what}: {c:,.0f} instructions vs ahrs f32 {q:,.0f}: {r:.2f}× "
+              f"fewer, target ≥ {M0_PEER_RATIO_MIN}×: "
+              + ("met" if r >= M0_PEER_RATIO_MIN else "not met"))
+
+    m0_against_peer("mahony", "mahony", "ahrs_mahony_f32")
+    m0_against_peer("madgwick", "madgwick", "ahrs_madgwick_f32")
+    m0_against_peer("Mahony at the FIFO's fixed rate (`mahony_fixed_rate`)",
+                    "mahony_fixed_rate", "ahrs_mahony_f32")
+    m0_against_peer("the same at the ahrs peer's own gains (k_i = 0, `mahony_fixed_rate_p`: "
+                    "the like-for-like row)", "mahony_fixed_rate_p", "ahrs_mahony_f32")
     c, q = mean(m0, "mahony_norest"), mean(m0, "ahrs_mahony_f32")
     if c:
         p(f"- For comparison only (the headline is the default above): Cortex-M0 mahony with "

@@ -429,10 +429,11 @@ pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
     inv_sqrt_q60_steps::<1>(n, seed_fine)
 }
 
-/// The seed of [`inv_sqrt_q60_once`] in the 97-entry [`INV_SQRT_FINE`] for off = u − 1 (Q30, [0, 3·2^30)): 1/√u in Q30 to 9.2·10⁻⁵
-/// relative, by linear interpolation; `None` for off ≥ 3·2^30.
+/// The seed of [`inv_sqrt_q60_once`] in the 97-entry [`INV_SQRT_FINE`] for off = u − 1
+/// (Q30, [0, 3·2^30)): 1/√u in Q30 to 9.2·10⁻⁵ relative, by linear interpolation;
+/// `None` for off ≥ 3·2^30.
 #[inline(always)]
-pub(crate) fn seed_fine(off: u32) -> Option<u32> {
+fn seed_fine(off: u32) -> Option<u32> {
     let (lo, d, pos) = fine_cell(off)?;
     // |d| < 2^24, pos < 2^25: the product < 2^49.
     Some((lo as i64 + (mul_i32(d, pos) >> 25)) as u32)

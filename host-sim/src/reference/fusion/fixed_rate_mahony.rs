@@ -16,7 +16,7 @@ use super::{predicted_up, MahonyParams};
 
 /// The specific-force magnitudes (m/s²) that give a direction: below, free fall; from
 /// the upper bound on, a sensor beyond any full-scale range.
-pub const DIRECTION_RANGE: (f64, f64) = (0.125, 256.0);
+const DIRECTION_RANGE: (f64, f64) = (0.125, 256.0);
 
 /// The fixed-rate Mahony filter in f64.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,10 +81,5 @@ impl FixedRateMahonyFilter {
     /// The orientation R_wc.
     pub fn orientation(&self) -> UnitQuaternion<f64> {
         UnitQuaternion::new_normalize(self.q)
-    }
-
-    /// The integral term b_I, rad/s.
-    pub fn integral(&self) -> Vector3<f64> {
-        self.integral
     }
 }

@@ -21,7 +21,7 @@ use std::str::FromStr;
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
-pub use fixed_rate_mahony::{FixedRateMahonyFilter, DIRECTION_RANGE};
+pub use fixed_rate_mahony::FixedRateMahonyFilter;
 pub use gyro::{integrate_midpoint, GyroFilter};
 pub use initial::{initial_orientation, UPSIDE_DOWN_EPS};
 pub use interval::{GyroSampling, IntegrationParams};
