@@ -4,10 +4,12 @@
 //! A store to [`MARKS`]`[2r]` opens region r, a store to `MARKS[2r + 1]` closes it; the
 //! plugin sums the guest instructions executed in between, per region, with the number
 //! of closes and the smallest and largest single count. [`measure`] wraps one piece of
-//! work in its region; the work's input and output go through [`black_box`], and
-//! compiler fences keep the compiler from moving memory accesses across the markers, so
-//! the counted instructions are the work's own plus a constant marker overhead that the
-//! empty region [`EMPTY`] measures (bench.sh subtracts it).
+//! work in its region ([`measure_on`]: the work on inputs made opaque before the region
+//! opens); the work's input and output go through [`black_box`], and compiler fences
+//! keep the compiler from moving memory accesses across the markers, so the counted
+//! instructions are the work's own plus a constant marker overhead that the empty
+//! region [`EMPTY`] measures (bench.sh subtracts it). The marker is inlined everywhere,
+//! so that overhead is the same in every region: one store.
 //!
 //! The scenario ([`run_filters`], [`run_frames`]) is plain no_std Rust: the bench binary
 //! runs it on the target, the unit tests run it on the host (where the markers are
@@ -166,6 +168,11 @@ pub const REGIONS: [Region; 28] = [
     MODERATE[2],
 ];
 
+/// The marker store of region `index / 2`, between compiler fences. Inlined: as a call
+/// (which the compiler chose in the long scenario functions) it put its return and the
+/// next call's set-up, about 8 instructions on the M4F, inside every region, which
+/// [`EMPTY`] (where it was inlined) did not measure.
+#[inline(always)]
 fn mark(index: usize) {
     compiler_fence(Ordering::SeqCst);
     MARKS[index & 0xff].store(1, Ordering::Relaxed);
@@ -180,6 +187,15 @@ pub fn measure<T>(r: Region, f: impl FnOnce() -> T) -> T {
     let out = black_box(f());
     mark(2 * r.id as usize + 1);
     out
+}
+
+/// [`measure`] for work on `args` (the filter and its sample, by reference): they pass
+/// through [`black_box`] before the region opens, so that the region holds the call with
+/// its arguments in registers, not the stores and loads that make them opaque.
+#[inline(always)]
+pub fn measure_on<A, T>(r: Region, args: A, f: impl FnOnce(A) -> T) -> T {
+    let args = black_box(args);
+    measure(r, || f(args))
 }
 
 /// The filter scenario: the synthetic stream ([`ConingStream`]) shortened to
@@ -296,21 +312,19 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
     for (k, _, raw) in raw_samples(cfg) {
         let phase = cfg.phase(k);
         let imu = if phase.is_some() {
-            measure(SAMPLE_PATH, || calibration.apply(&black_box(&raw).scaled()))
+            measure_on(SAMPLE_PATH, &raw, |raw| calibration.apply(&raw.scaled()))
         } else {
             calibration.apply(&raw.scaled())
         };
         for (i, f) in filters.iter_mut().enumerate() {
             let r = match phase {
-                Some(regions) => measure(regions[i], || black_box(&mut *f).update(black_box(&imu))),
+                Some(regions) => measure_on(regions[i], (&mut *f, &imu), |(f, s)| f.update(s)),
                 None => f.update(&imu),
             };
             rejected += u32::from(r.is_err());
         }
         let r = if phase == Some(&FILTER_MOTION) {
-            measure(MAHONY_NO_REST, || {
-                black_box(&mut no_rest).update(black_box(&imu))
-            })
+            measure_on(MAHONY_NO_REST, (&mut no_rest, &imu), |(f, s)| f.update(s))
         } else {
             no_rest.update(&imu)
         };
@@ -323,8 +337,8 @@ pub fn run_filters(cfg: FilterBench, mut peer: impl FnMut(&ImuSample, bool)) -> 
             .zip([MAHONY_FIXED_RATE, MAHONY_FIXED_RATE_P])
         {
             if phase.is_some() {
-                measure(region, || {
-                    black_box(&mut *f).step(black_box(&imu.gyro), black_box(&accel))
+                measure_on(region, (&mut *f, &imu.gyro, &accel), |(f, g, a)| {
+                    f.step(g, a)
                 });
             } else if k == 0 {
                 rejected += u32::from(f.update(&imu).is_err());
@@ -365,7 +379,7 @@ pub fn run_vqf_9d(cfg: FilterBench) -> Vqf9dOutcome {
             ..calibration.apply(&raw.scaled())
         };
         let r = if cfg.phase(k) == Some(&FILTER_MOTION) {
-            measure(VQF_9D, || black_box(&mut f).update(black_box(&imu)))
+            measure_on(VQF_9D, (&mut f, &imu), |(f, s)| f.update(s))
         } else {
             f.update(&imu)
         };

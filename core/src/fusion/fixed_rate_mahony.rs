@@ -17,18 +17,18 @@
 //! constant ODR period, the step is first order (the ODR is ≥ 128 Hz, so
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
 //! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
-//! of them per update (45 with k_i = 0, whose integral term the step skips): about 150
-//! instructions on a Cortex-M4F (docs/on-target.md, `mahony_fixed_rate` and
-//! `mahony_fixed_rate_p`). The rounding is to nearest, and every constant factor is odd
-//! so that no product meets a tie: the errors are unbiased and do not drift (a truncating
-//! multiply loses half a unit per product, a steady rotation of the order of 10⁻⁶ rad/s
-//! at 1 kHz).
+//! of them per update (45 with k_i = 0, whose integral term the step skips): 133 and 116
+//! instructions on a Cortex-M4F, 1,363 and 1,220 on a Cortex-M0 (docs/on-target.md,
+//! `mahony_fixed_rate` and `mahony_fixed_rate_p`). The rounding is to nearest, and
+//! every constant factor is odd so that no product meets a tie: the errors are unbiased
+//! and do not drift (a truncating multiply loses half a unit per product, a steady
+//! rotation of the order of 10⁻⁶ rad/s at 1 kHz).
 //!
 //! A Cortex-M0 forms each of these products from four 16 × 16-bit MULS
 //! ([`mul_hi_round_halves`](crate::math::wide::mul_hi_round_halves)). Two forms there
 //! give the same bits with fewer: a square needs three
-//! ([`sqr_hi_round`](crate::math::wide::sqr_hi_round): |a|², |q|², v_z, the Newton
-//! step), and a factor that fits 16 bits two
+//! ([`sqr_hi_round`](crate::math::wide::sqr_hi_round): |a|², |p|², v_z), and a factor
+//! that fits 16 bits two
 //! ([`mul_hi_round_mostly_short`](crate::math::wide::mul_hi_round_mostly_short), tested
 //! at run time: the renormalisation's −ε/2 and the integral's increment, both small in
 //! steady flight).
@@ -54,26 +54,54 @@ use super::initial::initial_orientation;
 use super::mahony::MahonyParams;
 use super::{FusionError, OrientationFilter, Update};
 
-use crate::math::q::seed_fine_short;
+use crate::math::q::seed_packed;
 use crate::math::wide::{
     leading_zeros, mul_hi_round as mulhr, mul_hi_round_mostly_short as mulhr_s, sqr_hi_round as sqr,
 };
 
 /// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the seed of
-/// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once), interpolated in one
-/// 16-bit product ([`seed_fine_short`], relative error δ ≤ 9.3·10⁻⁵), and one Newton
-/// step y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit products, whose relative error is
-/// (3/2)δ² ≤ 1.3·10⁻⁸ plus the step's rounding (the correction's gain is off by that
-/// fraction at most). An n outside the range (no
-/// direction: the caller zeroes the gain) takes the seed of x = 1.
+/// [`inv_sqrt_q60_once`](crate::math::q::inv_sqrt_q60_once), one packed word and one
+/// 16-bit product ([`seed_packed`], relative error δ ≤ 1.4·10⁻⁴), and one Newton step
+/// y = y₀ + y₀(1 − x y₀²)/2 in rounding 32-bit products, whose relative error is
+/// (3/2)δ² ≤ 3·10⁻⁸ plus the step's rounding (the correction's gain is off by that
+/// fraction at most). An n outside the range (no direction: the caller zeroes the
+/// gain) takes a seed of its own without a branch.
 #[inline(always)]
 fn rsqrt(n: u32) -> i32 {
     // y₀ ≤ 2³⁰ (1/√x ≤ 1): it fits i32.
-    let y0 = seed_fine_short(n.wrapping_sub(1 << 30)).unwrap_or(1 << 30) as i32;
-    // x·y₀² in Q25 (x in Q29 = n/2, y₀² in Q28); ≈ 1.
-    let u = mulhr((n >> 1) as i32, sqr(y0));
-    // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 2·10⁻⁴.
+    let y0 = seed_packed(n.wrapping_sub(1 << 30)) as i32;
+    // x·y₀² in Q25 as (x·y₀)·y₀ (x in Q29 = n/2, x·y₀ in Q27 < 4); ≈ 1. Not x·(y₀²):
+    // knowing both factors non-negative, the compiler makes that product an unsigned
+    // multiply-accumulate with its rounding constant (three instructions on the M4F,
+    // where SMMULR is one), and on the M0 the two products cost no more.
+    let u = mulhr(mulhr((n >> 1) as i32, y0), y0);
+    // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 3·10⁻⁴.
     y0 + mulhr(y0, ((1 << 25) - u) << 6)
+}
+
+/// The leading zeros of n² = |a|²/2³² as the update uses them: only their even part
+/// (lz & 30, and lz >> 1) and whether they lie in 2..=23. On Armv6-M, which has no CLZ
+/// and counts by halving the range ([`leading_zeros`], about 25 instructions), an n² in
+/// [2²⁰, 2²²) — |a| ∈ [8, 16) m/s², every sample of hover and of moderate flight — takes
+/// 10 after one test: its count is 11 or 10, whose even parts are both 10. Elsewhere the
+/// count itself (one CLZ).
+#[inline(always)]
+fn accel_leading_zeros(n2: u32) -> u32 {
+    if cfg!(armv6m) {
+        accel_leading_zeros_hinted(n2)
+    } else {
+        leading_zeros(n2)
+    }
+}
+
+/// [`accel_leading_zeros`]'s Armv6-M form (compiled everywhere, for the test).
+#[inline(always)]
+fn accel_leading_zeros_hinted(n2: u32) -> u32 {
+    if (n2 >> 20).wrapping_sub(1) < 3 {
+        10
+    } else {
+        leading_zeros(n2)
+    }
 }
 
 /// The update's constants, formed once from the gains and the period.
@@ -211,21 +239,24 @@ impl FixedRateMahony {
     /// no direction: the integral term still applies, the gyro is integrated.
     #[inline]
     pub fn step(&mut self, gyro: &Vec3<Rate>, accel: &Vec3<Accel>) {
-        let k = self.k;
         let [ax, ay, az] = accel.to_bits();
         // n² = |a|²/2³² in Q14; each term ≤ 2³⁰, the sum < 2³² as u32.
         let n2 = (sqr(ax) as u32)
             .wrapping_add(sqr(ay) as u32)
             .wrapping_add(sqr(az) as u32);
         // n² ∈ [2⁸, 2³⁰) ⇔ |a| ∈ [0.125, 256) m/s² ⇔ 2 ≤ clz ≤ 23.
-        let lz = leading_zeros(n2);
+        let lz = accel_leading_zeros(n2);
         let valid = lz.wrapping_sub(2) < 22;
         // x = n²·2^s/2³⁰ ∈ [1, 4) with s even; |a|·2^k has length √x·2³⁰, k = s/2 − 1
         // (< 2³¹ per component: a component of 2^(32 − s/2) would make n²·2^s ≥ 2³²).
         let y = rsqrt(n2 << (lz & 30));
         // k_p·(dt/2)·y·2³⁹: < 2³¹ because k_p·dt < 2⁻⁷ and y ≤ 1. Zero without a
         // direction, which zeroes the correction and the increment below.
-        let yk = if valid { mulhr(y, k.kp_dt) << 8 } else { 0 };
+        let yk = if valid {
+            mulhr(y, self.k.kp_dt) << 8
+        } else {
+            0
+        };
         let sh = (lz >> 1).wrapping_sub(1) & 31;
         // â' = k_p·(dt/2)·â in Q37.
         let a = [
@@ -251,25 +282,25 @@ impl FixedRateMahony {
         // h = ω'·dt/2 = ω·dt/2 + k_p·e·dt/2 + b_I·dt/2 in Q32: each term is bounded
         // (0.25, 2⁻⁷, 0.125), so the sum is within ±0.39.
         let [mut h0, mut h1, mut h2] = [
-            hc[0] + mulhr(w[0], k.half_dt),
-            hc[1] + mulhr(w[1], k.half_dt),
-            hc[2] + mulhr(w[2], k.half_dt),
+            hc[0] + mulhr(w[0], self.k.half_dt),
+            hc[1] + mulhr(w[1], self.k.half_dt),
+            hc[2] + mulhr(w[2], self.k.half_dt),
         ];
         // b_I += k_i·dt·e, clamped to ±limit by the saturation of its Q31. With k_i = 0
         // b_I stays zero and its terms are skipped (the same bits). The increment's
         // factor k_p·e·dt/2 is below 2¹⁵ raw for |e| < 0.03 rad at the default k_p: a
         // 16-bit factor in steady flight.
-        if k.ki_over_kp_limit != 0 {
+        if self.k.ki_over_kp_limit != 0 {
             let [b0, b1, b2] = self.integral;
             let b = [
-                b0.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[0])),
-                b1.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[1])),
-                b2.saturating_add(mulhr_s(k.ki_over_kp_limit, hc[2])),
+                b0.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[0])),
+                b1.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[1])),
+                b2.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[2])),
             ];
             self.integral = b;
-            h0 += mulhr(b[0], k.limit_half_dt);
-            h1 += mulhr(b[1], k.limit_half_dt);
-            h2 += mulhr(b[2], k.limit_half_dt);
+            h0 += mulhr(b[0], self.k.limit_half_dt);
+            h1 += mulhr(b[1], self.k.limit_half_dt);
+            h2 += mulhr(b[2], self.k.limit_half_dt);
         }
         // q + q ⊗ (0, h): Q30 × Q32 / 2³² = Q30; |p| ≤ |q|·√(1 + |h|²) < 1.2.
         let p = [
@@ -356,6 +387,40 @@ mod tests {
             worst = worst.max((y * x.sqrt() - 1.0).abs());
         }
         assert!(worst < 1e-7 && worst > 1e-10, "worst {worst}");
+    }
+
+    #[test]
+    fn the_hinted_leading_zeros_agree_in_what_the_update_uses() {
+        // The even part, the half and the validity range of the count, for every n² at
+        // the edges of the hinted range and a sweep over all magnitudes.
+        let edges = [
+            0,
+            1,
+            (1 << 20) - 1,
+            1 << 20,
+            (1 << 21) - 1,
+            1 << 21,
+            (1 << 22) - 1,
+        ];
+        let sweep =
+            (0..32).flat_map(|k| [1u32 << k, (1u32 << k) | ((1 << k) - 1), (3u32 << k) >> 1]);
+        for n2 in edges.into_iter().chain(sweep).chain([1 << 22, u32::MAX]) {
+            let (a, b) = (accel_leading_zeros_hinted(n2), n2.leading_zeros());
+            assert_eq!(a & 30, b & 30, "{n2}");
+            assert_eq!(a >> 1, b >> 1, "{n2}");
+            assert_eq!(a.wrapping_sub(2) < 22, b.wrapping_sub(2) < 22, "{n2}");
+        }
+        // The hint holds exactly |a| ∈ [8, 16) m/s².
+        for (a, hinted) in [
+            (7.99, false),
+            (8.01, true),
+            (9.81, true),
+            (15.99, true),
+            (16.01, false),
+        ] {
+            let n2 = (a * a * (1u64 << 14) as f64) as u32;
+            assert_eq!((n2 >> 20).wrapping_sub(1) < 3, hinted, "{a}");
+        }
     }
 
     #[test]

@@ -439,15 +439,45 @@ fn seed_fine(off: u32) -> Option<u32> {
     Some((lo as i64 + (mul_i32(d, pos) >> 25)) as u32)
 }
 
-/// [`seed_fine`] with the interpolation in one 16 × 16-bit product (one MULS on
-/// Armv6-M): the difference to 16 bits (⌊d/2⁸⌋) and the position to 15 (⌊pos/2¹⁰⌋) add
-/// at most 7·10⁻⁷ to the chord's 9.2·10⁻⁵ relative. For a scale known to 10⁻⁴: the
-/// fixed-rate Mahony's gain.
+/// [`INV_SQRT_FINE`]'s cells packed one to a word for [`seed_packed`]: cell i (left knot
+/// l, right knot r, Q30) holds W = K + d with the slope d = ⌊(r − l)/2⁹⌋ (−2¹⁵ ≤ d ≤ 0,
+/// as 1/√u falls) and K, a multiple of 2¹⁶, the nearest to l − d: the low half of W is
+/// then d as an i16, and W + d·p = K + d(p + 1) ≈ l + d·p is the chord at the position
+/// p/2⁹ of the cell. Formed from the table at compile time; 128 words so that every
+/// off >> 25 of a u32 has one (cells 96–127, beyond u = 4, hold the knot of u = 4 and no
+/// slope). 512 B of flash.
+const INV_SQRT_PACKED: [u32; 128] = {
+    let mut w = [0u32; 128];
+    let mut i = 0;
+    while i < 128 {
+        let (l, r) = if i < 96 {
+            (INV_SQRT_FINE[i] as i64, INV_SQRT_FINE[i + 1] as i64)
+        } else {
+            (INV_SQRT_FINE[96] as i64, INV_SQRT_FINE[96] as i64)
+        };
+        let d = (r - l) >> 9;
+        assert!(d >= i16::MIN as i64 && d <= 0);
+        let k = ((l - d + (1 << 15)) >> 16) << 16;
+        w[i] = (k + d) as u32;
+        i += 1;
+    }
+    w
+};
+
+/// 1/√u in Q30 for off = u − 1 (Q30, u ∈ [1, 4)) from one word of [`INV_SQRT_PACKED`]
+/// and one multiply-accumulate of 16-bit factors (SMLABB on Armv7E-M, one MULS on
+/// Armv6-M): [`seed_fine`]'s chord with its knot rounded to 2⁻¹⁴ and its position to
+/// 2⁻⁹ of a cell, within 6.5·10⁻⁵ of the chord and 1.4·10⁻⁴ of 1/√u (measured; the
+/// chord's own 9.2·10⁻⁵), for a Newton step that takes it to 3·10⁻⁸. Total and
+/// branch-free: an off ≥ 3·2³⁰ gives 1/2. For a scale known to 10⁻⁴: the fixed-rate
+/// Mahony's gain.
 #[inline(always)]
-pub(crate) fn seed_fine_short(off: u32) -> Option<u32> {
-    let (lo, d, pos) = fine_cell(off)?;
-    // |d/2^8| < 2^16, pos/2^10 < 2^15: the product < 2^31.
-    Some(lo.wrapping_add_signed(((d >> 8) * (pos >> 10)) >> 7))
+pub(crate) fn seed_packed(off: u32) -> u32 {
+    // off >> 25 < 128: no bounds check.
+    let w = INV_SQRT_PACKED[(off >> 25) as usize] as i32;
+    // W + d·p with p the position in the cell to 9 bits: |d·p| < 2²⁴, W + d·p ≤ 2³⁰.
+    let pos = ((off >> 16) & 511) as i32;
+    (w + (w as i16 as i32) * pos) as u32
 }
 
 /// The cell of [`INV_SQRT_FINE`] that holds off = u − 1 (Q30): its left knot, the
@@ -580,20 +610,26 @@ mod tests {
     }
 
     #[test]
-    fn the_short_fine_seed_is_the_chord_to_seven_parts_in_ten_million() {
-        // Against the exact chord and against 1/√u, over 3·10⁵ points of [1, 4).
+    fn the_packed_seed_is_the_chord_to_seven_parts_in_a_hundred_thousand() {
+        // Against the exact chord and against 1/√u, over 3·10⁵ points of [1, 4), and
+        // total beyond it.
         let (mut off_chord, mut off_root) = (0f64, 0f64);
         for k in 0..300_000u64 {
             let off = (k * ((3u64 << 30) / 300_000)) as u32;
             let u = 1.0 + off as f64 / (1u64 << 30) as f64;
-            let short = seed_fine_short(off).unwrap() as f64;
+            let packed = seed_packed(off) as f64;
             let chord = seed_fine(off).unwrap() as f64;
-            off_chord = off_chord.max((short - chord).abs() / chord);
-            off_root = off_root.max((short / (1u64 << 30) as f64 * u.sqrt() - 1.0).abs());
+            off_chord = off_chord.max((packed - chord).abs() / chord);
+            off_root = off_root.max((packed / (1u64 << 30) as f64 * u.sqrt() - 1.0).abs());
         }
-        assert!(off_chord < 7e-7, "from the chord {off_chord}");
-        assert!(off_root < 9.3e-5, "from 1/√u {off_root}");
-        assert_eq!(seed_fine_short(3 << 30), None);
+        assert!(
+            off_chord < 6.5e-5 && off_chord > 1e-6,
+            "from the chord {off_chord}"
+        );
+        assert!(off_root < 1.4e-4, "from 1/√u {off_root}");
+        for off in [3 << 30, u32::MAX, (3 << 30) + 12345] {
+            assert_eq!(seed_packed(off), 1 << 29);
+        }
     }
 
     #[test]

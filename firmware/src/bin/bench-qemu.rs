@@ -10,7 +10,6 @@
 #![no_main]
 
 use core::fmt::Write;
-use core::hint::black_box;
 use core::mem::size_of;
 use core::panic::PanicInfo;
 
@@ -21,7 +20,7 @@ use gyrowarp_core::imu::ImuSample;
 use gyrowarp_core::pipeline::Stabilizer;
 use gyrowarp_core::timeline::Timeline;
 use gyrowarp_core::warp::{MeshTable, StripTable, Vertex};
-use gyrowarp_firmware::bench::{self, measure, FilterBench, FrameBench};
+use gyrowarp_firmware::bench::{self, measure_on, FilterBench, FrameBench};
 use gyrowarp_firmware::board::current as board;
 use nalgebra::Vector3;
 
@@ -117,16 +116,14 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
             .map(|a| f32v(a.to_f64()))
             .unwrap_or_else(|| Vector3::new(0.0, 0.0, 1.0));
         if measured {
-            let ok = measure(bench::AHRS_MADGWICK, || {
-                black_box(&mut madgwick)
-                    .update_imu(black_box(&g), black_box(&a))
-                    .is_ok()
-            });
+            let ok = measure_on(
+                bench::AHRS_MADGWICK,
+                (&mut madgwick, &g, &a),
+                |(f, g, a)| f.update_imu(g, a).is_ok(),
+            );
             ahrs_failures += u32::from(!ok);
-            let ok = measure(bench::AHRS_MAHONY, || {
-                black_box(&mut mahony)
-                    .update_imu(black_box(&g), black_box(&a))
-                    .is_ok()
+            let ok = measure_on(bench::AHRS_MAHONY, (&mut mahony, &g, &a), |(f, g, a)| {
+                f.update_imu(g, a).is_ok()
             });
             ahrs_failures += u32::from(!ok);
         } else {
