@@ -18,20 +18,26 @@
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
 //! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
 //! of them per update (45 with k_i = 0, whose integral term the step skips): 133 and 116
-//! instructions on a Cortex-M4F, 1,363 and 1,220 on a Cortex-M0 (docs/on-target.md,
+//! instructions on a Cortex-M4F, 1,160 and 1,031 on a Cortex-M0 (docs/on-target.md,
 //! `mahony_fixed_rate` and `mahony_fixed_rate_p`). The rounding is to nearest, and
 //! every constant factor is odd so that no product meets a tie: the errors are unbiased
 //! and do not drift (a truncating multiply loses half a unit per product, a steady
 //! rotation of the order of 10⁻⁶ rad/s at 1 kHz).
 //!
 //! A Cortex-M0 forms each of these products from four 16 × 16-bit MULS
-//! ([`mul_hi_round_halves`](crate::math::wide::mul_hi_round_halves)). Two forms there
-//! give the same bits with fewer: a square needs three
-//! ([`sqr_hi_round`](crate::math::wide::sqr_hi_round): |a|², |p|², v_z), and a factor
-//! that fits 16 bits two
+//! ([`mul_hi_round_halves`](crate::math::wide::mul_hi_round_halves)). Other forms there
+//! give the same bits with fewer instructions: a square needs three MULS
+//! ([`sqr_hi_round`](crate::math::wide::sqr_hi_round)), a factor that fits 16 bits two
 //! ([`mul_hi_round_mostly_short`](crate::math::wide::mul_hi_round_mostly_short), tested
 //! at run time: the renormalisation's −ε/2 and the integral's increment, both small in
-//! steady flight).
+//! steady flight), and factors that their formats keep within ±(2³¹ − 2¹⁷) come from
+//! balanced halves with no carry word
+//! ([`mul_hi_round_bounded`](crate::math::wide::mul_hi_round_bounded),
+//! [`sqr_hi_round_bounded`](crate::math::wide::sqr_hi_round_bounded): q and p, below
+//! 1.2 in Q30; h, below 0.39 in Q32; â', below 2⁻⁸ in Q37; v; y₀ and the Newton step's
+//! terms; k_p·dt), or, for b_I, a factor at most 2³⁰ − 2¹⁷
+//! ([`mul_hi_round_by_moderate`](crate::math::wide::mul_hi_round_by_moderate): the
+//! constant limit·dt/2).
 //!
 //! The Q formats of the update (raw i32 bits; x_Qn means x·2ⁿ):
 //!
@@ -56,7 +62,9 @@ use super::{FusionError, OrientationFilter, Update};
 
 use crate::math::q::seed_packed;
 use crate::math::wide::{
-    leading_zeros, mul_hi_round as mulhr, mul_hi_round_mostly_short as mulhr_s, sqr_hi_round as sqr,
+    leading_zeros, mul_hi_round as mulhr, mul_hi_round_bounded as mulhr_b,
+    mul_hi_round_by_moderate as mulhr_m, mul_hi_round_mostly_short as mulhr_s, sqr_hi_round as sqr,
+    sqr_hi_round_bounded as sqr_b, MODERATE_MAX,
 };
 
 /// 1/√x in Q30 for x = n/2³⁰ ∈ [1, 4) (n ≥ 2³⁰): the seed of
@@ -74,9 +82,9 @@ fn rsqrt(n: u32) -> i32 {
     // knowing both factors non-negative, the compiler makes that product an unsigned
     // multiply-accumulate with its rounding constant (three instructions on the M4F,
     // where SMMULR is one), and on the M0 the two products cost no more.
-    let u = mulhr(mulhr((n >> 1) as i32, y0), y0);
+    let u = mulhr_b(mulhr((n >> 1) as i32, y0), y0);
     // (1 − x y₀²)/2 in Q32 = (1 − x y₀²) in Q31; |·| < 3·10⁻⁴.
-    y0 + mulhr(y0, ((1 << 25) - u) << 6)
+    y0 + mulhr_b(y0, ((1 << 25) - u) << 6)
 }
 
 /// The leading zeros of n² = |a|²/2³² as the update uses them: only their even part
@@ -129,7 +137,8 @@ pub enum FixedRateError {
     /// k_p·dt is not in (0, 2⁻⁷) (k_p > 0; at 1 kHz k_p < 7.8): the scaled direction
     /// k_p·(dt/2)·â must fit its Q37.
     Proportional,
-    /// The integral limit is not in (0, 32) rad/s.
+    /// The integral limit is not in (0, 32) rad/s, or limit·dt is above (1 − 2⁻¹³)/4
+    /// (its factor must be at most 2³⁰ − 2¹⁷ for the Cortex-M0's product).
     IntegralLimit,
     /// k_i is negative or not below k_p·limit/2 (the increment's factor k_i/(k_p·limit)
     /// must be below ½).
@@ -141,7 +150,9 @@ impl core::fmt::Display for FixedRateError {
         f.write_str(match self {
             Self::Period => "the sample period must be in (0, 7.8125 ms): an ODR above 128 Hz",
             Self::Proportional => "k_p·dt must be in (0, 2^-7): k_p > 0 and, at 1 kHz, below 7.8",
-            Self::IntegralLimit => "the integral limit must be in (0, 32) rad/s",
+            Self::IntegralLimit => {
+                "the integral limit must be in (0, 32) rad/s, and limit·period at most 0.24997"
+            }
             Self::Integral => "k_i must be ≥ 0 and below k_p·limit/2",
         })
     }
@@ -189,7 +200,10 @@ impl FixedRateMahony {
         if kp <= 0 || kp_dt >= 1 << 25 || kp_dt == 0 {
             return Err(FixedRateError::Proportional);
         }
-        if lim <= 0 || lim >= 32 << 25 {
+        // limit·dt·2³² = lim_Q25·dt_Q32/2²⁵ < 2³⁰ (limit < 32, dt < 2⁻⁷); at most
+        // MODERATE_MAX, the bound of its product on the M0 (limit·dt ≤ (1 − 2⁻¹³)/4).
+        let limit_half_dt = (lim * dt + (1 << 24)) >> 25;
+        if lim <= 0 || lim >= 32 << 25 || limit_half_dt > MODERATE_MAX as i64 - 1 {
             return Err(FixedRateError::IntegralLimit);
         }
         // k_i/(k_p·limit)·2³² = ki_Q16·2³²·2²⁵/(kp_Q16·lim_Q25·2¹⁶)·2¹⁶… = ki·2⁵⁷/(kp·lim).
@@ -209,8 +223,7 @@ impl FixedRateMahony {
             integral: [0; 3],
             k: Gains {
                 half_dt: odd(dt << 6),
-                // limit·dt·2³² = lim_Q25·dt_Q32/2²⁵ < 2³¹ (limit < 32, dt < 2⁻⁷).
-                limit_half_dt: odd((lim * dt + (1 << 24)) >> 25),
+                limit_half_dt: odd(limit_half_dt),
                 kp_dt: odd(kp_dt),
                 ki_over_kp_limit: odd(ratio as i64),
             },
@@ -253,7 +266,7 @@ impl FixedRateMahony {
         // k_p·(dt/2)·y·2³⁹: < 2³¹ because k_p·dt < 2⁻⁷ and y ≤ 1. Zero without a
         // direction, which zeroes the correction and the increment below.
         let yk = if valid {
-            mulhr(y, self.k.kp_dt) << 8
+            mulhr_b(y, self.k.kp_dt) << 8
         } else {
             0
         };
@@ -268,15 +281,15 @@ impl FixedRateMahony {
         // v = R(q)ᵀẑ in Q27 (Q30 × Q30 → Q28 of the half): 2(q1q3 − q0q2),
         // 2(q0q1 + q2q3), 1 − 2(q1² + q2²) (q unit).
         let v = [
-            mulhr(q1, q3) - mulhr(q0, q2),
-            mulhr(q0, q1) + mulhr(q2, q3),
-            (1 << 27) - (sqr(q1) + sqr(q2)),
+            mulhr_b(q1, q3) - mulhr_b(q0, q2),
+            mulhr_b(q0, q1) + mulhr_b(q2, q3),
+            (1 << 27) - (sqr_b(q1) + sqr_b(q2)),
         ];
         // k_p·e·dt/2 = â' × v in Q32 (Q37 × Q27 / 2³²); |·| < 2⁻⁷.
         let hc = [
-            mulhr(a[1], v[2]) - mulhr(a[2], v[1]),
-            mulhr(a[2], v[0]) - mulhr(a[0], v[2]),
-            mulhr(a[0], v[1]) - mulhr(a[1], v[0]),
+            mulhr_b(a[1], v[2]) - mulhr_b(a[2], v[1]),
+            mulhr_b(a[2], v[0]) - mulhr_b(a[0], v[2]),
+            mulhr_b(a[0], v[1]) - mulhr_b(a[1], v[0]),
         ];
         let w = gyro.to_bits();
         // h = ω'·dt/2 = ω·dt/2 + k_p·e·dt/2 + b_I·dt/2 in Q32: each term is bounded
@@ -298,21 +311,21 @@ impl FixedRateMahony {
                 b2.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[2])),
             ];
             self.integral = b;
-            h0 += mulhr(b[0], self.k.limit_half_dt);
-            h1 += mulhr(b[1], self.k.limit_half_dt);
-            h2 += mulhr(b[2], self.k.limit_half_dt);
+            h0 += mulhr_m(b[0], self.k.limit_half_dt);
+            h1 += mulhr_m(b[1], self.k.limit_half_dt);
+            h2 += mulhr_m(b[2], self.k.limit_half_dt);
         }
         // q + q ⊗ (0, h): Q30 × Q32 / 2³² = Q30; |p| ≤ |q|·√(1 + |h|²) < 1.2.
         let p = [
-            q0 - mulhr(q1, h0) - mulhr(q2, h1) - mulhr(q3, h2),
-            q1 + mulhr(q0, h0) + mulhr(q2, h2) - mulhr(q3, h1),
-            q2 + mulhr(q0, h1) - mulhr(q1, h2) + mulhr(q3, h0),
-            q3 + mulhr(q0, h2) + mulhr(q1, h1) - mulhr(q2, h0),
+            q0 - mulhr_b(q1, h0) - mulhr_b(q2, h1) - mulhr_b(q3, h2),
+            q1 + mulhr_b(q0, h0) + mulhr_b(q2, h2) - mulhr_b(q3, h1),
+            q2 + mulhr_b(q0, h1) - mulhr_b(q1, h2) + mulhr_b(q3, h0),
+            q3 + mulhr_b(q0, h2) + mulhr_b(q1, h1) - mulhr_b(q2, h0),
         ];
         // |p|² = 1 + ε in Q28; p·(1 − ε/2) is |p|⁻¹·p to O(ε²), and n(3 − n)²/4 ≤ 1 for
         // every n, so |q| never grows. −ε/2 in Q32 = (1 − |p|²)·2³¹.
         let [p0, p1, p2, p3] = p;
-        let n = sqr(p0) + sqr(p1) + sqr(p2) + sqr(p3);
+        let n = sqr_b(p0) + sqr_b(p1) + sqr_b(p2) + sqr_b(p3);
         // |ε/2| < 2⁻¹⁷ (|h| < 3.9·10⁻³, |ω'| < 7.8 rad/s at 1 kHz) makes m a 16-bit
         // factor: half the partial products on a Cortex-M0, the same value.
         let m = ((1 << 28) - n) << 3;
@@ -550,6 +563,18 @@ mod tests {
                 Err(FixedRateError::IntegralLimit),
             ),
         ];
+        // limit·dt at the product's bound: 31.99 rad/s · 7.812 ms = 0.24991 is taken,
+        // 31.999 rad/s · 7.812 ms = 0.249976 is not.
+        let near = |limit: f64, us: i64| {
+            let p = MahonyParams {
+                integral_limit: Rate::from_num(limit),
+                ..MahonyParams::DEFAULT
+            };
+            FixedRateMahony::new(p, Duration::from_micros(us), Duration::from_millis(100))
+                .map(|_| ())
+        };
+        assert_eq!(near(31.99, 7812), Ok(()));
+        assert_eq!(near(31.999, 7812), Err(FixedRateError::IntegralLimit));
         for (p, ms, verdict) in cases {
             let f = FixedRateMahony::new(p, Duration::from_millis(ms), Duration::from_millis(100));
             assert_eq!(f.map(|_| ()), verdict, "{p:?} at {ms} ms");

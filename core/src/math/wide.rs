@@ -292,6 +292,113 @@ pub const fn sqr_hi_round_halves(a: i32) -> i32 {
     a1 * a1 + ((x >> 16) << 1) + (t >> 16)
 }
 
+/// The largest magnitude of a factor of [`mul_hi_round_bounded`] and
+/// [`sqr_hi_round_bounded`]: 2³¹ − 2¹⁷.
+pub const BOUNDED_MAX: i32 = i32::MAX - (1 << 17) + 1;
+
+/// [`mul_hi_round`] for factors within ±[`BOUNDED_MAX`]: the same value, and on Armv6-M
+/// from balanced halves ([`mul_hi_round_balanced`]: four MULS and six more operations
+/// where [`mul_hi_round_halves`] needs twelve). Outside the bound the value is
+/// unspecified (no panic).
+#[inline(always)]
+pub const fn mul_hi_round_bounded(a: i32, b: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        mul_hi_round_balanced(a, b)
+    }
+    #[cfg(not(armv6m))]
+    {
+        mul_hi_round(a, b)
+    }
+}
+
+/// [`mul_hi_round`] from balanced 16-bit halves (the Armv6-M form of
+/// [`mul_hi_round_bounded`], exact for |a|, |b| ≤ [`BOUNDED_MAX`]; compiled everywhere
+/// so that the host tests check it). With a₀ = a as i16 ∈ [−2¹⁵, 2¹⁵) and
+/// a₁ = (a + 2¹⁵) >> 16, a = a₁2¹⁶ + a₀ (b alike) and
+///
+/// ```text
+/// a·b + 2³¹ = a₁b₁·2³² + S·2¹⁶ + a₀b₀ + 2³¹,   S = a₁b₀ + a₀b₁
+///           = a₁b₁·2³² + (S + ⌊a₀b₀/2¹⁶⌋ + 2¹⁵)·2¹⁶ + (a₀b₀ mod 2¹⁶)
+/// ```
+///
+/// so the rounded high word is a₁b₁ + ⌊(S + ⌊a₀b₀/2¹⁶⌋ + 2¹⁵)/2¹⁶⌋: the middle partial
+/// products are added whole, with no carry word. The bound keeps everything in i32:
+/// |a₁| ≤ 2¹⁵ − 2, |a₀| ≤ 2¹⁵, so |S| < 2³¹ − 2¹⁷, |a₀b₀| ≤ 2³⁰, and the sum before the
+/// last shift is below 2³¹. The arithmetic wraps, so a factor beyond the bound gives a
+/// wrong value, never a panic.
+#[inline(always)]
+pub const fn mul_hi_round_balanced(a: i32, b: i32) -> i32 {
+    let (a0, b0) = (a as i16 as i32, b as i16 as i32);
+    let (a1, b1) = (a.wrapping_add(1 << 15) >> 16, b.wrapping_add(1 << 15) >> 16);
+    let s = (a1.wrapping_mul(b0)).wrapping_add(a0.wrapping_mul(b1));
+    let t = s
+        .wrapping_add(a0.wrapping_mul(b0) >> 16)
+        .wrapping_add(1 << 15);
+    a1.wrapping_mul(b1).wrapping_add(t >> 16)
+}
+
+/// The largest magnitude of the second factor of [`mul_hi_round_by_moderate`]:
+/// 2³⁰ − 2¹⁷.
+pub const MODERATE_MAX: i32 = (1 << 30) - (1 << 17);
+
+/// [`mul_hi_round`] for any a and |b| ≤ [`MODERATE_MAX`]: the same value, and on
+/// Armv6-M from a's unsigned and b's balanced halves ([`mul_hi_round_mixed`]: four MULS
+/// and six more operations). Beyond the bound the value is unspecified (no panic).
+#[inline(always)]
+pub const fn mul_hi_round_by_moderate(a: i32, b: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        mul_hi_round_mixed(a, b)
+    }
+    #[cfg(not(armv6m))]
+    {
+        mul_hi_round(a, b)
+    }
+}
+
+/// [`mul_hi_round_by_moderate`]'s Armv6-M form (exact for any a and
+/// |b| ≤ [`MODERATE_MAX`]; compiled everywhere so that the host tests check it): a =
+/// a₁2¹⁶ + a₀ with a₀ = a & 0xFFFF ∈ [0, 2¹⁶), b as in [`mul_hi_round_balanced`], and
+/// the same sum: a₁b₁ + ⌊(a₁b₀ + a₀b₁ + ⌊a₀b₀/2¹⁶⌋ + 2¹⁵)/2¹⁶⌋. Here |a₁b₀| ≤ 2³⁰,
+/// |b₁| < 2¹⁴ makes |a₀b₁| < 2³⁰ − 2¹⁶, and |a₀b₀| < 2³¹, so the sum stays below 2³¹.
+#[inline(always)]
+pub const fn mul_hi_round_mixed(a: i32, b: i32) -> i32 {
+    let (a1, a0) = (a >> 16, a & 0xFFFF);
+    let (b1, b0) = (b.wrapping_add(1 << 15) >> 16, b as i16 as i32);
+    let s = (a1.wrapping_mul(b0)).wrapping_add(a0.wrapping_mul(b1));
+    let t = s
+        .wrapping_add(a0.wrapping_mul(b0) >> 16)
+        .wrapping_add(1 << 15);
+    a1.wrapping_mul(b1).wrapping_add(t >> 16)
+}
+
+/// [`sqr_hi_round`] for |a| ≤ [`BOUNDED_MAX`]: the same value, and on Armv6-M from
+/// balanced halves ([`sqr_hi_round_balanced`]: three MULS).
+#[inline(always)]
+pub const fn sqr_hi_round_bounded(a: i32) -> i32 {
+    #[cfg(armv6m)]
+    {
+        sqr_hi_round_balanced(a)
+    }
+    #[cfg(not(armv6m))]
+    {
+        mul_hi_round(a, a)
+    }
+}
+
+/// [`mul_hi_round_balanced`] of a with itself: S = 2a₁a₀, three MULS (exact for
+/// |a| ≤ [`BOUNDED_MAX`]; compiled everywhere so that the host tests check it).
+#[inline(always)]
+pub const fn sqr_hi_round_balanced(a: i32) -> i32 {
+    let a0 = a as i16 as i32;
+    let a1 = a.wrapping_add(1 << 15) >> 16;
+    let t = (a1.wrapping_mul(a0) << 1)
+        .wrapping_add(a0.wrapping_mul(a0) >> 16)
+        .wrapping_add(1 << 15);
+    a1.wrapping_mul(a1).wrapping_add(t >> 16)
+}
+
 /// [`mul_hi_round`] for a second factor that is usually small: the same value for every
 /// pair, and on Armv6-M two MULS instead of four when |b| ≤ 2¹⁵
 /// ([`mul_hi_round_by_short`]); for a correction that is tiny in steady flight.
@@ -349,10 +456,26 @@ pub const fn mul_u32_halves(a: u32, b: u32) -> u64 {
 mod tests {
     use super::*;
 
+    /// round(a·b/2³²) in i64: the reference of every form.
+    fn exact(a: i32, b: i32) -> i32 {
+        ((a as i64 * b as i64 + (1 << 31)) >> 32) as i32
+    }
+
+    /// `n` states of a 64-bit LCG: pseudo-random pairs as their high and low words.
+    fn lcg(n: usize) -> impl Iterator<Item = u64> {
+        core::iter::successors(Some(0x9E37_79B9_7F4A_7C15u64), |s| {
+            Some(
+                s.wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407),
+            )
+        })
+        .skip(1)
+        .take(n)
+    }
+
     #[test]
     fn the_rounded_high_word_from_halves_is_exact() {
-        // Against the i64 form over the extremes and 10⁶ pseudo-random pairs (a 64-bit LCG).
-        let exact = |a: i32, b: i32| ((a as i64 * b as i64 + (1 << 31)) >> 32) as i32;
+        // Against the i64 form over the extremes and 10⁶ pseudo-random pairs.
         let edges = [
             0,
             1,
@@ -369,11 +492,7 @@ mod tests {
                 assert_eq!(mul_hi_round_halves(a, b), exact(a, b), "{a} × {b}");
             }
         }
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        for _ in 0..1_000_000 {
-            s = s
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
+        for s in lcg(1_000_000) {
             let (a, b) = ((s >> 32) as i32, s as i32);
             assert_eq!(mul_hi_round_halves(a, b), exact(a, b), "{a} × {b}");
             assert_eq!(mul_hi_round(a, b), exact(a, b));
@@ -391,6 +510,78 @@ mod tests {
             assert_eq!(sqr_hi_round_halves(a), exact(a, a), "{a}²");
             for b in [i16::MIN, -1, 0, 1, i16::MAX] {
                 assert_eq!(mul_hi_round_by_short(a, b), exact(a, b as i32));
+            }
+        }
+    }
+
+    #[test]
+    fn the_rounded_high_word_from_balanced_halves_is_exact_within_the_bound() {
+        // Against the i64 form: the bound's edges and the halves' edges around them, and
+        // 10⁶ pseudo-random pairs scaled into the bound.
+        let m = BOUNDED_MAX;
+        let mut edges = vec![
+            0, 1, -1, 0x7FFF, 0x8000, -0x8000, 0xFFFF, -0x10000, 12_345_678,
+        ];
+        for e in [m, 1 << 30, (1 << 30) + (1 << 15), 0x7FFE_8000, 0x7FFE_7FFF] {
+            for d in [0, 1, 2, 0x7FFF, 0x8000, 0x8001, 0xFFFF] {
+                if e - d <= m {
+                    edges.extend([e - d, -(e - d)]);
+                }
+            }
+        }
+        edges.push(-m);
+        for &a in &edges {
+            assert!(a.abs() <= m);
+            assert_eq!(sqr_hi_round_balanced(a), exact(a, a), "{a}²");
+            assert_eq!(sqr_hi_round_bounded(a), exact(a, a), "{a}²");
+            for &b in &edges {
+                assert_eq!(mul_hi_round_balanced(a, b), exact(a, b), "{a} × {b}");
+                assert_eq!(mul_hi_round_bounded(a, b), exact(a, b), "{a} × {b}");
+            }
+        }
+        for s in lcg(1_000_000) {
+            // Into [−m, m]: the top bits scaled by m/2³¹ < 1.
+            let fit = |v: i32| ((v as i64 * m as i64) >> 31) as i32;
+            let (a, b) = (fit((s >> 32) as i32), fit(s as i32));
+            assert_eq!(mul_hi_round_balanced(a, b), exact(a, b), "{a} × {b}");
+            assert_eq!(sqr_hi_round_balanced(a), exact(a, a), "{a}²");
+            // Small factors too (most of the update's are far inside the bound).
+            let (c, d) = (a >> 9, b >> 17);
+            assert_eq!(mul_hi_round_balanced(c, d), exact(c, d), "{c} × {d}");
+            assert_eq!(sqr_hi_round_balanced(d), exact(d, d), "{d}²");
+            // Any first factor, a moderate second one.
+            let (e, f) = (
+                (s >> 32) as i32,
+                ((s as i32 as i64 * MODERATE_MAX as i64) >> 31) as i32,
+            );
+            assert!(f.abs() <= MODERATE_MAX);
+            assert_eq!(mul_hi_round_mixed(e, f), exact(e, f), "{e} × {f}");
+            assert_eq!(mul_hi_round_by_moderate(e, f), exact(e, f), "{e} × {f}");
+        }
+        let any = [
+            i32::MIN,
+            i32::MIN + 1,
+            -0x8000,
+            -1,
+            0,
+            1,
+            0x7FFF,
+            0xFFFF,
+            i32::MAX,
+        ];
+        let moderate = [
+            -MODERATE_MAX,
+            -(1 << 29) - 0x8000,
+            -1,
+            0,
+            1,
+            0x7FFF,
+            0x8000,
+            MODERATE_MAX,
+        ];
+        for a in any {
+            for b in moderate {
+                assert_eq!(mul_hi_round_mixed(a, b), exact(a, b), "{a} × {b}");
             }
         }
     }
