@@ -377,6 +377,7 @@ impl OrientationFilter for FixedRateMahony {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::wide::BOUNDED_MAX;
     use fixed::types::I16F16;
 
     fn filter(kp: &str, ki: &str) -> FixedRateMahony {
@@ -400,6 +401,38 @@ mod tests {
             worst = worst.max((y * x.sqrt() - 1.0).abs());
         }
         assert!(worst < 1e-7 && worst > 1e-10, "worst {worst}");
+    }
+
+    #[test]
+    fn the_factors_of_the_bounded_products_stay_within_their_bounds_at_the_extremes() {
+        // The largest constants `new` accepts: 128 Hz (7.812 ms), k_p·dt just below 2⁻⁷,
+        // the integral limit at limit·dt's bound, k_i at its own; and the largest inputs:
+        // a Q25 rate of 64 rad/s on every axis, b_I saturated.
+        let dt = Duration::from_micros(7812);
+        let p = MahonyParams {
+            kp: I16F16::from_num(0.99 / 128.0 / 0.007812),
+            ki: I16F16::from_num(0.49 * 0.99 / 128.0 / 0.007812 * 31.99),
+            integral_limit: Rate::from_num(31.99),
+        };
+        let f = FixedRateMahony::new(p, dt, Duration::from_millis(100)).unwrap();
+        let k = f.k;
+        assert!(k.limit_half_dt <= MODERATE_MAX, "{}", k.limit_half_dt);
+        // h = k_p·e·dt/2 + ω·dt/2 + b_I·dt/2, each term at its largest: |â' × v| < 2²⁵.
+        let h = (1i64 << 25)
+            + mulhr(i32::MAX, k.half_dt) as i64
+            + mulhr_m(i32::MAX, k.limit_half_dt) as i64;
+        assert!(h <= BOUNDED_MAX as i64, "h {h}");
+        // â' = a·2^sh times yk = k_p·(dt/2)·y·2³⁹ with y = 1/√x and |a·2^sh| = √x·2³⁰:
+        // k_p·(dt/2)·â in Q37, below 2²⁹ (y is above 1/√x by at most 3·10⁻⁸), at x = 1
+        // and at x → 4 alike.
+        for (a, y) in [(1 << 30, 1 << 30), (i32::MAX, 1 << 29)] {
+            let yk = mulhr_b(y, k.kp_dt) << 8;
+            let a_scaled = mulhr(a, yk);
+            assert!(a_scaled.abs() <= (1 << 29) + 64, "â' {a_scaled}");
+        }
+        // p = q + q ⊗ (0, h) for a unit q: |p| ≤ √(1 + |h|²) in Q30.
+        let hf = h as f64 / 2f64.powi(32);
+        assert!((1.0 + 3.0 * hf * hf).sqrt() * 2f64.powi(30) < BOUNDED_MAX as f64);
     }
 
     #[test]
