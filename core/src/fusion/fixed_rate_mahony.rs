@@ -200,10 +200,11 @@ impl FixedRateMahony {
         if kp <= 0 || kp_dt >= 1 << 25 || kp_dt == 0 {
             return Err(FixedRateError::Proportional);
         }
-        // limit·dt·2³² = lim_Q25·dt_Q32/2²⁵ < 2³⁰ (limit < 32, dt < 2⁻⁷); at most
-        // MODERATE_MAX, the bound of its product on the M0 (limit·dt ≤ (1 − 2⁻¹³)/4).
+        // limit·dt·2³² = lim_Q25·dt_Q32/2²⁵ < 2³⁰ (limit < 32, dt < 2⁻⁷); below
+        // MODERATE_MAX, the bound of its product on the M0 (limit·dt ≤ (1 − 2⁻¹³)/4),
+        // which the odd constant below stays under (MODERATE_MAX is even).
         let limit_half_dt = (lim * dt + (1 << 24)) >> 25;
-        if lim <= 0 || lim >= 32 << 25 || limit_half_dt > MODERATE_MAX as i64 - 1 {
+        if lim <= 0 || lim >= 32 << 25 || limit_half_dt >= MODERATE_MAX as i64 {
             return Err(FixedRateError::IntegralLimit);
         }
         // k_i/(k_p·limit)·2³² = ki_Q16·2³²·2²⁵/(kp_Q16·lim_Q25·2¹⁶)·2¹⁶… = ki·2⁵⁷/(kp·lim).

@@ -434,9 +434,14 @@ pub fn inv_sqrt_q60_once(n: u64) -> Option<(i32, u32)> {
 /// `None` for off ≥ 3·2^30.
 #[inline(always)]
 fn seed_fine(off: u32) -> Option<u32> {
-    let (lo, d, pos) = fine_cell(off)?;
-    // |d| < 2^24, pos < 2^25: the product < 2^49.
-    Some((lo as i64 + (mul_i32(d, pos) >> 25)) as u32)
+    // Cell (u − 1)·32 < 96, the position in 25 bits.
+    let idx = (off >> 25) as usize;
+    let pos = (off & ((1 << 25) - 1)) as i32;
+    let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
+        return None;
+    };
+    // |hi − lo| < 2^24, pos < 2^25: the product < 2^49.
+    Some((lo as i64 + (mul_i32(hi as i32 - lo as i32, pos) >> 25)) as u32)
 }
 
 /// [`INV_SQRT_FINE`]'s cells packed one to a word for [`seed_packed`]: cell i (left knot
@@ -478,20 +483,6 @@ pub(crate) fn seed_packed(off: u32) -> u32 {
     // W + d·p with p the position in the cell to 9 bits: |d·p| < 2²⁴, W + d·p ≤ 2³⁰.
     let pos = ((off >> 16) & 511) as i32;
     (w + (w as i16 as i32) * pos) as u32
-}
-
-/// The cell of [`INV_SQRT_FINE`] that holds off = u − 1 (Q30): its left knot, the
-/// difference to the right one (−2^24 < d ≤ 0, 1/√u falls) and off's position in the
-/// cell in 25 bits; `None` for off ≥ 3·2^30.
-#[inline(always)]
-fn fine_cell(off: u32) -> Option<(u32, i32, i32)> {
-    // Cell (u − 1)·32 < 96, the position in 25 bits.
-    let idx = (off >> 25) as usize;
-    let pos = (off & ((1 << 25) - 1)) as i32;
-    let (Some(&lo), Some(&hi)) = (INV_SQRT_FINE.get(idx), INV_SQRT_FINE.get(idx + 1)) else {
-        return None;
-    };
-    Some((lo, hi as i32 - lo as i32, pos))
 }
 
 /// The seed of [`inv_sqrt_q60`] in the 25-entry [`INV_SQRT_EDGES`] for off = u − 1

@@ -331,6 +331,14 @@ pub const fn mul_hi_round_bounded(a: i32, b: i32) -> i32 {
 pub const fn mul_hi_round_balanced(a: i32, b: i32) -> i32 {
     let (a0, b0) = (a as i16 as i32, b as i16 as i32);
     let (a1, b1) = (a.wrapping_add(1 << 15) >> 16, b.wrapping_add(1 << 15) >> 16);
+    hi_round_of_halves(a1, a0, b1, b0)
+}
+
+/// a₁b₁ + ⌊(a₁b₀ + a₀b₁ + ⌊a₀b₀/2¹⁶⌋ + 2¹⁵)/2¹⁶⌋, the rounded high word of
+/// (a₁2¹⁶ + a₀)(b₁2¹⁶ + b₀), for halves whose middle sum stays within i32
+/// ([`mul_hi_round_balanced`], [`mul_hi_round_mixed`]: each split bounds it).
+#[inline(always)]
+const fn hi_round_of_halves(a1: i32, a0: i32, b1: i32, b0: i32) -> i32 {
     let s = (a1.wrapping_mul(b0)).wrapping_add(a0.wrapping_mul(b1));
     let t = s
         .wrapping_add(a0.wrapping_mul(b0) >> 16)
@@ -366,11 +374,7 @@ pub const fn mul_hi_round_by_moderate(a: i32, b: i32) -> i32 {
 pub const fn mul_hi_round_mixed(a: i32, b: i32) -> i32 {
     let (a1, a0) = (a >> 16, a & 0xFFFF);
     let (b1, b0) = (b.wrapping_add(1 << 15) >> 16, b as i16 as i32);
-    let s = (a1.wrapping_mul(b0)).wrapping_add(a0.wrapping_mul(b1));
-    let t = s
-        .wrapping_add(a0.wrapping_mul(b0) >> 16)
-        .wrapping_add(1 << 15);
-    a1.wrapping_mul(b1).wrapping_add(t >> 16)
+    hi_round_of_halves(a1, a0, b1, b0)
 }
 
 /// [`sqr_hi_round`] for |a| ≤ [`BOUNDED_MAX`]: the same value, and on Armv6-M from
