@@ -17,8 +17,8 @@
 //! constant ODR period, the step is first order (the ODR is ≥ 128 Hz, so
 //! |ω'|·dt/2 < 0.25 and the step's own error is |ω'dt|³/24 per sample), and every
 //! product is one rounding 32 × 32 → high-32 multiply (SMMULR / SMMLAR on Armv7E-M), 51
-//! of them per update (45 with k_i = 0, whose integral term the step skips): 133 and 116
-//! instructions on a Cortex-M4F, 1,160 and 1,031 on a Cortex-M0 (docs/on-target.md,
+//! of them per update (45 with k_i = 0, whose integral term the step skips): 120 and 104
+//! instructions on a Cortex-M4F, 1,149 and 1,019 on a Cortex-M0 (docs/on-target.md,
 //! `mahony_fixed_rate` and `mahony_fixed_rate_p`). The rounding is to nearest, and
 //! every constant factor is odd so that no product meets a tie: the errors are unbiased
 //! and do not drift (a truncating multiply loses half a unit per product, a steady
@@ -111,6 +111,14 @@ fn accel_leading_zeros_hinted(n2: u32) -> u32 {
         leading_zeros(n2)
     }
 }
+
+/// Marks the branch that calls it as the rare one, so that the common path falls
+/// through: no taken branch for a valid accelerometer reading (one instruction per
+/// update on the Cortex-M4F). `core::hint::cold_path` is this hint from Rust 1.95 on;
+/// the workspace builds from 1.93.
+#[cold]
+#[inline(always)]
+fn rare() {}
 
 /// The update's constants, formed once from the gains and the period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -253,53 +261,53 @@ impl FixedRateMahony {
     /// no direction: the integral term still applies, the gyro is integrated.
     #[inline]
     pub fn step(&mut self, gyro: &Vec3<Rate>, accel: &Vec3<Accel>) {
+        // The terms are formed in the order that keeps the fewest values live (the
+        // Cortex-M4F has 13 free registers and the step needs 12 at its peak): â', then v
+        // from q one component at a time into the cross product, then the integral
+        // (which needs k_p·e·dt/2 alone), then the gyro. Every sum is exact, so the
+        // order does not change the bits.
         let [ax, ay, az] = accel.to_bits();
         // n² = |a|²/2³² in Q14; each term ≤ 2³⁰, the sum < 2³² as u32.
         let n2 = (sqr(ax) as u32)
             .wrapping_add(sqr(ay) as u32)
             .wrapping_add(sqr(az) as u32);
-        // n² ∈ [2⁸, 2³⁰) ⇔ |a| ∈ [0.125, 256) m/s² ⇔ 2 ≤ clz ≤ 23.
+        // n² ∈ [2⁸, 2³⁰) ⇔ |a| ∈ [0.125, 256) m/s² ⇔ 2 ≤ clz ≤ 23. Without a direction
+        // â' is zero, which zeroes the correction and the increment below.
         let lz = accel_leading_zeros(n2);
-        let valid = lz.wrapping_sub(2) < 22;
-        // x = n²·2^s/2³⁰ ∈ [1, 4) with s even; |a|·2^k has length √x·2³⁰, k = s/2 − 1
-        // (< 2³¹ per component: a component of 2^(32 − s/2) would make n²·2^s ≥ 2³²).
-        let y = rsqrt(n2 << (lz & 30));
-        // k_p·(dt/2)·y·2³⁹: < 2³¹ because k_p·dt < 2⁻⁷ and y ≤ 1. Zero without a
-        // direction, which zeroes the correction and the increment below.
-        let yk = if valid {
-            mulhr_b(y, self.k.kp_dt) << 8
+        let a = if lz.wrapping_sub(2) < 22 {
+            // x = n²·2^s/2³⁰ ∈ [1, 4) with s even; |a|·2^k has length √x·2³⁰,
+            // k = s/2 − 1 = (clz − 2)/2 ∈ [0, 10] (< 2³¹ per component: a component of
+            // 2^(32 − s/2) would make n²·2^s ≥ 2³²).
+            let y = rsqrt(n2 << (lz & 30));
+            // k_p·(dt/2)·y·2³⁹: < 2³¹ because k_p·dt < 2⁻⁷ and y ≤ 1.
+            let yk = mulhr_b(y, self.k.kp_dt) << 8;
+            let sh = (lz - 2) >> 1;
+            // â' = k_p·(dt/2)·â in Q37.
+            [
+                mulhr(ax << sh, yk),
+                mulhr(ay << sh, yk),
+                mulhr(az << sh, yk),
+            ]
         } else {
-            0
+            rare();
+            [0; 3]
         };
-        let sh = (lz >> 1).wrapping_sub(1) & 31;
-        // â' = k_p·(dt/2)·â in Q37.
-        let a = [
-            mulhr(ax << sh, yk),
-            mulhr(ay << sh, yk),
-            mulhr(az << sh, yk),
-        ];
         let [q0, q1, q2, q3] = self.q;
         // v = R(q)ᵀẑ in Q27 (Q30 × Q30 → Q28 of the half): 2(q1q3 − q0q2),
-        // 2(q0q1 + q2q3), 1 − 2(q1² + q2²) (q unit).
-        let v = [
-            mulhr_b(q1, q3) - mulhr_b(q0, q2),
-            mulhr_b(q0, q1) + mulhr_b(q2, q3),
-            (1 << 27) - (sqr_b(q1) + sqr_b(q2)),
-        ];
-        // k_p·e·dt/2 = â' × v in Q32 (Q37 × Q27 / 2³²); |·| < 2⁻⁷.
-        let hc = [
-            mulhr_b(a[1], v[2]) - mulhr_b(a[2], v[1]),
-            mulhr_b(a[2], v[0]) - mulhr_b(a[0], v[2]),
-            mulhr_b(a[0], v[1]) - mulhr_b(a[1], v[0]),
-        ];
-        let w = gyro.to_bits();
-        // h = ω'·dt/2 = ω·dt/2 + k_p·e·dt/2 + b_I·dt/2 in Q32: each term is bounded
-        // (0.25, 2⁻⁷, 0.125), so the sum is within ±0.39.
-        let [mut h0, mut h1, mut h2] = [
-            hc[0] + mulhr(w[0], self.k.half_dt),
-            hc[1] + mulhr(w[1], self.k.half_dt),
-            hc[2] + mulhr(w[2], self.k.half_dt),
-        ];
+        // 2(q0q1 + q2q3), 1 − 2(q1² + q2²) (q unit); k_p·e·dt/2 = â' × v in Q32
+        // (Q37 × Q27 / 2³²; |·| < 2⁻⁷), its terms added as each v_j is formed.
+        let v2 = (1 << 27) - (sqr_b(q1) + sqr_b(q2));
+        let mut hc0 = mulhr_b(a[1], v2);
+        let mut hc1 = -mulhr_b(a[0], v2);
+        let v1 = mulhr_b(q0, q1) + mulhr_b(q2, q3);
+        hc0 -= mulhr_b(a[2], v1);
+        let mut hc2 = mulhr_b(a[0], v1);
+        let v0 = mulhr_b(q1, q3) - mulhr_b(q0, q2);
+        hc1 += mulhr_b(a[2], v0);
+        hc2 -= mulhr_b(a[1], v0);
+        // h = ω'·dt/2 = k_p·e·dt/2 + b_I·dt/2 + ω·dt/2 in Q32: each term is bounded
+        // (2⁻⁷, 0.125, 0.25), so the sum is within ±0.39.
+        let [mut h0, mut h1, mut h2] = [hc0, hc1, hc2];
         // b_I += k_i·dt·e, clamped to ±limit by the saturation of its Q31. With k_i = 0
         // b_I stays zero and its terms are skipped (the same bits). The increment's
         // factor k_p·e·dt/2 is below 2¹⁵ raw for |e| < 0.03 rad at the default k_p: a
@@ -307,15 +315,19 @@ impl FixedRateMahony {
         if self.k.ki_over_kp_limit != 0 {
             let [b0, b1, b2] = self.integral;
             let b = [
-                b0.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[0])),
-                b1.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[1])),
-                b2.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc[2])),
+                b0.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc0)),
+                b1.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc1)),
+                b2.saturating_add(mulhr_s(self.k.ki_over_kp_limit, hc2)),
             ];
             self.integral = b;
             h0 += mulhr_m(b[0], self.k.limit_half_dt);
             h1 += mulhr_m(b[1], self.k.limit_half_dt);
             h2 += mulhr_m(b[2], self.k.limit_half_dt);
         }
+        let w = gyro.to_bits();
+        h0 += mulhr(w[0], self.k.half_dt);
+        h1 += mulhr(w[1], self.k.half_dt);
+        h2 += mulhr(w[2], self.k.half_dt);
         // q + q ⊗ (0, h): Q30 × Q32 / 2³² = Q30; |p| ≤ |q|·√(1 + |h|²) < 1.2.
         let p = [
             q0 - mulhr_b(q1, h0) - mulhr_b(q2, h1) - mulhr_b(q3, h2),
