@@ -129,9 +129,10 @@ impl Duration {
             return None;
         }
         const K: u64 = 4_611_686_018; // 2^62 / 1e9, rounded
-                                      // nanos < 2^30, K < 2^33: the product is below 2^63.
-                                      // K = 2^32 + K₀, so n·K = n·2^32 + n·K₀: one
-                                      // 32 × 32-bit product.
+
+        // nanos < 2^30, K < 2^33: the product is below 2^63.
+        // K = 2^32 + K₀, so n·K = n·2^32 + n·K₀: one
+        // 32 × 32-bit product.
         const K0: u32 = (K - (1 << 32)) as u32;
         let n = self.nanos as u32;
         Some(((n as u64) << 32) + crate::math::wide::mul_u32(n, K0))

@@ -374,7 +374,8 @@ pub fn tilt_arcsec(q: Quat, up: Vec3<Q30>) -> u32 {
         .min(i32::MAX as u64) as i32;
     let cos = (est.dot_q60(up) >> 30).clamp(i32::MIN as i64, i32::MAX as i64) as i32;
     let angle = atan2_q30(sin, cos).max(0); // Q30 rad in [0, π]
-                                            // 1 rad = 206 264.806″; angle < 2^32, so the product is < 2^50.
+
+    // 1 rad = 206 264.806″; angle < 2^32, so the product is < 2^50.
     ((angle * 206_265 + (1 << 29)) >> 30) as u32
 }
 

@@ -203,7 +203,8 @@ impl FixedRateMahony {
         let kp = p.kp.to_bits() as i64; // Q16
         let ki = p.ki.to_bits() as i64; // Q16
         let lim = p.integral_limit.to_bits() as i64; // Q25
-                                                     // k_p·dt·2³² = kp_Q16·dt_Q32/2¹⁶ < 2²⁵ (k_p·dt < 2⁻⁷).
+
+        // k_p·dt·2³² = kp_Q16·dt_Q32/2¹⁶ < 2²⁵ (k_p·dt < 2⁻⁷).
         let kp_dt = (kp * dt + (1 << 15)) >> 16;
         if kp <= 0 || kp_dt >= 1 << 25 || kp_dt == 0 {
             return Err(FixedRateError::Proportional);

@@ -91,7 +91,8 @@ fn magnetic_gradient(q: [i64; 4], d: [i64; 2], f: [i64; 3]) -> [i64; 4] {
     let [w, x, y, z] = q;
     let [dy, dz] = d;
     let m = |a: i64, b: i64| round_shift(a * b, 30); // Q30 × Q30 → Q30
-                                                     // Half Jacobian rows ∂g_i/∂q / 2, in Q30 (|entries| ≤ 3).
+
+    // Half Jacobian rows ∂g_i/∂q / 2, in Q30 (|entries| ≤ 3).
     let j1 = [
         m(z, dy) - m(y, dz),
         m(y, dy) + m(z, dz),

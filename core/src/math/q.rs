@@ -290,7 +290,8 @@ pub fn inv_sqrt(x: i64, frac: u32) -> Option<(i32, i32)> {
     }
     // Position of the leading one; bring u to Q30 in [2^30, 2^32), i.e. [1, 4).
     let msb = 63 - leading_zeros_u64(x as u64) as i32; // 0..=62
-                                                       // Shift so that msb lands on 30 or 31 with an even shift count.
+
+    // Shift so that msb lands on 30 or 31 with an even shift count.
     let mut shift = msb - 30;
     if shift & 1 != 0 {
         shift -= 1; // msb lands on 31

@@ -151,7 +151,8 @@ mod tests {
         // Vertex (2, 0) sits at output x = 16 but its source is clamped to x = 15: Δx = −1 px.
         assert_eq!(out[8..12], [0xF8, 0xFF, 0x00, 0x00]);
         assert_eq!(out[12..16], [0; 4]); // padding
-                                         // Row 1: output y = 8, source clamped to 7: Δy = −8 (0xFFF8).
+
+        // Row 1: output y = 8, source clamped to 7: Δy = −8 (0xFFF8).
         assert_eq!(out[16..20], [0x00, 0x00, 0xF8, 0xFF]);
     }
 }

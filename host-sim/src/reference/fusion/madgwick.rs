@@ -276,8 +276,9 @@ mod tests {
         }
         // Heading error falls by ≈ 0.1 rad/s: 70° in ≈ 15 s.
         assert!(err_at[1] > 0.1, "{err_at:?}"); // still turning at 10 s
-                                                // Converged, the fixed-length step dithers about the optimum by ≲ 2·beta·dt
-                                                // (1e-4 rad at 1 kHz); measured ≈ 0.002–0.004°.
+
+        // Converged, the fixed-length step dithers about the optimum by ≲ 2·beta·dt
+        // (1e-4 rad at 1 kHz); measured ≈ 0.002–0.004°.
         assert!(err_at[7] < 0.01f64.to_radians(), "{err_at:?}");
         assert!(tilt_error(&f.orientation(), g_c.normalize()) < 0.05f64.to_radians());
     }
