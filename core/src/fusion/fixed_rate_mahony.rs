@@ -263,10 +263,11 @@ impl FixedRateMahony {
     #[inline]
     pub fn step(&mut self, gyro: &Vec3<Rate>, accel: &Vec3<Accel>) {
         // The terms are formed in the order that keeps the fewest values live (the
-        // Cortex-M4F has 13 free registers and the step needs 12 at its peak): â', then v
-        // from q one component at a time into the cross product, then the integral
-        // (which needs k_p·e·dt/2 alone), then the gyro. Every sum is exact, so the
-        // order does not change the bits.
+        // Cortex-M4F has 13 registers free, r7 being the frame pointer, and q, the
+        // pointers and the partial products fill them): â', then v from q one component
+        // at a time into the cross product, then the integral (which needs k_p·e·dt/2
+        // alone), then the gyro. Every sum is exact, so the order does not change the
+        // bits.
         let [ax, ay, az] = accel.to_bits();
         // n² = |a|²/2³² in Q14; each term ≤ 2³⁰, the sum < 2³² as u32.
         let n2 = (sqr(ax) as u32)
