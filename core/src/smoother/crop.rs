@@ -261,7 +261,7 @@ impl Crop {
         let Some(([x, y], _)) = self.sample(i) else {
             return Ok(i32::MAX);
         };
-        let (s, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, 0)?;
+        let (s, _, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, 0)?;
         Ok(distance(&s, &self.regions.excess(s.src)))
     }
 
@@ -308,7 +308,7 @@ impl Crop {
                 (Some(r), (None, _), None) => r,
                 (None, _, None) => y,
             };
-            let (s, c) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
+            let (s, c, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
             slope = c;
             let sy = s.src[1];
             shift = match old {

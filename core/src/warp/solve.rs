@@ -144,7 +144,9 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
     ///
     /// removes the linear part of the error, so two or three steps reach the tolerance.
     /// `slope` is an estimate of c for the first step (Q16, e.g. the previous boundary
-    /// sample's; 0: a plain first step); it is returned updated for the next point. A
+    /// sample's; 0: a plain first step); it is returned updated for the next point, with
+    /// the sensor rotation R_wc(t)ᵀ R_v at the point's row time t, which the last step
+    /// looked up (`None` when the point went to the plain iteration, below). A
     /// slope estimate outside |c| ≤ 15/16 (a row-time clamp between the two rows) falls
     /// back to the plain step y ← g(y); one above 1 (g does not contract, and y = g(y) may
     /// have more than one solution) hands the point to [`Self::solve_ray`] from the same
@@ -161,7 +163,7 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
         ray: Vec3<Q30>,
         y_guess: i32,
         slope: i32,
-    ) -> Result<(SolvedPoint, i32), WarpError> {
+    ) -> Result<(SolvedPoint, i32, Option<Quat>), WarpError> {
         // |c| ≤ 15/16 in Q16, and the cap on the rows in the product (2^30 raw = 2^14 px).
         const C_MAX: i64 = 15 << (PX_FRAC - 4);
         const CAP: i64 = 1 << 30;
@@ -171,7 +173,8 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
         let mut it = 0u8;
         loop {
             let t = self.camera.row_time(self.t_frame, y_row);
-            let (src, in_range) = self.project(self.relative_rotation(t)?, ray);
+            let rel = self.relative_rotation(t)?;
+            let (src, in_range) = self.project(rel, ray);
             it += 1;
             let (y, h) = (y_row as i64, src[1] as i64 - y_row as i64);
             let converged = h.unsigned_abs() <= TOLERANCE as u64
@@ -186,6 +189,7 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
                         iterations: it,
                     },
                     c as i32,
+                    Some(rel),
                 ));
             }
             // The slope of g from the last two rows: c = 1 + Δh/Δy, kept when |c| ≤ 15/16
@@ -197,7 +201,7 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
                     // g does not contract here (the image moves faster than the readout
                     // sweeps: y = g(y) may have several solutions): the plain iteration
                     // from the same guess decides, as it would without the secant.
-                    return Ok((self.solve_ray(ray, y_guess)?, 0));
+                    return Ok((self.solve_ray(ray, y_guess)?, 0, None));
                 }
                 c = if dy != 0 && dy.abs() < CAP && 16 * dg.abs() <= 15 * dy.abs() {
                     // |dg| < |dy| < 2^30: the shifted numerator is below 2^46.
@@ -268,7 +272,7 @@ mod tests {
                 let (x, y) = (((k % 8) * 180) << PX_FRAC, ((k / 8) * 170) << PX_FRAC);
                 let ray = warp.output_ray(x, y);
                 let a = warp.solve_ray(ray, y).unwrap();
-                let (b, c) = warp.solve_ray_secant(ray, y, slope).unwrap();
+                let (b, c, _) = warp.solve_ray_secant(ray, y, slope).unwrap();
                 slope = c;
                 // At 20 rad/s (c ≈ 0.6 at the corners) the plain iteration needs more
                 // than its 16 steps at some points; the secant converges everywhere.
@@ -297,7 +301,7 @@ mod tests {
         let cam = Camera::new(&c).unwrap();
         let src = FnSource(spin(10.0));
         let warp = FrameWarp::new(&cam, t0, Quat::IDENTITY, &src);
-        let (p, _) = warp
+        let (p, _, _) = warp
             .solve_ray_secant(warp.output_ray(0, 0), 300 << PX_FRAC, 1 << 15)
             .unwrap();
         assert!(p.converged && p.iterations == 1, "{p:?}");

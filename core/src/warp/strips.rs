@@ -220,12 +220,36 @@ pub struct StripTable<const S: usize> {
 impl<const S: usize> StripTable<S> {
     /// Builds the S strips of a frame. [`WarpError::StripCount`] when S is 0 or exceeds
     /// the image height.
+    ///
+    /// Each centre's row time is solved by [`FrameWarp::solve_ray_secant`] (the plain
+    /// iteration's fixed point and tolerance), started where the strips above say: the
+    /// source row is the output row moved by the shift d = y_src − y extrapolated from
+    /// the two strips above (2d₁ − d₂; the one above alone for the second strip), and
+    /// the first step uses the slope c = g′ of the strip above. The displacement is
+    /// smooth down the frame, so the guess is within a fraction of a pixel and one or two
+    /// steps meet the tolerance, where the plain iteration from y itself took one step per
+    /// factor c of a shift of tens of px at 10 rad/s (docs/warp-accuracy.md § Cost); the
+    /// strip's rotation is the last step's.
     pub fn build<O: OrientationSource + ?Sized>(
         warp: &FrameWarp<'_, O>,
     ) -> Result<Self, WarpError> {
+        // d₁, d₂ (the shifts of the two strips above, once known) and c of the strip
+        // above; the first strip starts at its own row with a plain first step.
+        let (mut d1, mut d2, mut slope) = (None::<i32>, None::<i32>, 0i32);
         Self::build_with(warp, |x, y| {
-            let t = warp.solve(x, y, y)?.row_time;
-            Ok((t, warp.relative_rotation(t)?))
+            let shift = match (d1, d2) {
+                (Some(a), Some(b)) => a.saturating_mul(2).saturating_sub(b),
+                (Some(a), None) => a,
+                _ => 0,
+            };
+            let ray = warp.output_ray(x, y);
+            let (p, c, rel) = warp.solve_ray_secant(ray, y.saturating_add(shift), slope)?;
+            (d2, d1, slope) = (d1, Some(p.src[1].saturating_sub(y)), c);
+            let rel = match rel {
+                Some(r) => r,
+                None => warp.relative_rotation(p.row_time)?,
+            };
+            Ok((p.row_time, rel))
         })
     }
 
@@ -317,5 +341,59 @@ impl<const S: usize> StripTable<S> {
     pub fn map(&self, x: i32, y: i32) -> Option<[i32; 2]> {
         let row = (y.max(0) as u32 + (1 << (PX_FRAC - 1))) >> PX_FRAC;
         self.strip_for_row(row)?.homography.apply(x, y)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+    use crate::math::{Vec3, Q30};
+    use crate::timeline::TimelineError;
+    use crate::warp::FnSource;
+    use core::cell::Cell;
+
+    #[test]
+    fn strips_start_from_the_strip_above_and_keep_the_plain_iterations_row_times() {
+        let mut c = CameraConfig::pinhole(1280, 720, 1000.0, 1000.0, 639.5, 359.5);
+        c.readout_time = 0.02;
+        let cam = Camera::new(&c).unwrap();
+        let t0 = Instant::from_secs_f64(0.99);
+        for rate in [0.0, 1.0, 10.0, -10.0] {
+            // Orientation lookups counted: a rotation at `rate` rad/s about an oblique
+            // axis (mostly pitch, the axis that moves the source rows).
+            let lookups = Cell::new(0u32);
+            let src = FnSource(|t: Instant| -> Result<Quat, TimelineError> {
+                lookups.set(lookups.get() + 1);
+                let h = 0.5 * rate * (t.as_secs_f64() - 1.0) / 1.29;
+                Ok(Quat::exp(Vec3::<Q30>::from_f64([h, -0.7 * h, 0.4 * h])))
+            });
+            let v = Quat::exp(Vec3::<Q30>::from_f64([0.01, -0.02, 0.005]));
+            let warp = FrameWarp::new(&cam, t0, v, &src);
+            let table = StripTable::<32>::build(&warp).unwrap();
+            let used = lookups.replace(0);
+            // The plain iteration from each centre's own row, as the strips were built
+            // before: the same fixed point to within the tolerance.
+            let x_c = (1279 << PX_FRAC) / 2;
+            for s in table.strips() {
+                let y_c = ((2 * s.first_row as i32 + s.rows as i32 - 1) << PX_FRAC) / 2;
+                let plain = warp.solve(x_c, y_c, y_c).unwrap();
+                assert!(plain.converged);
+                // A row of this readout lasts 27.8 µs: 2⁻¹⁰ px of row is 27 ns.
+                let dt = (plain.row_time - s.row_time).nanos().abs();
+                assert!(dt <= 60, "{rate}: strip at {}: {dt} ns", s.first_row);
+            }
+            // Before: the plain iteration and one more lookup for each strip's rotation.
+            let plain = lookups.get() + 32;
+            // Measured: 64 lookups at 0 and 1 rad/s, 75 and 67 at ±10 rad/s (the
+            // rotation is the last step's), against 96, 160, 279 and 302 before.
+            assert!(2 * used <= 5 * 32, "{rate}: {used} lookups");
+            if rate != 0.0 {
+                assert!(used < plain, "{rate}: {used} against {plain}");
+            }
+            if rate.abs() >= 10.0 {
+                assert!(3 * used < plain, "{rate}: {used} against {plain}");
+            }
+        }
     }
 }
