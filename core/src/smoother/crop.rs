@@ -12,12 +12,12 @@
 //! strip rows: every one, not only the first and last, because with a rolling shutter
 //! each row has its own sensor orientation), the top and bottom edges at `columns`
 //! evenly spaced points — and every sample is mapped to its source pixel by
-//! [`FrameWarp::solve`], the same per-point row-time iteration the mesh uses. A rotation,
-//! the rolling-shutter row map and a monotonic lens are continuous and one-to-one, so
-//! the image of the rectangle is the region enclosed by the image of its boundary: when
-//! every boundary sample is inside the (convex) frame, so is the crop, up to the
-//! curvature of the mapped edges between samples (well below the guard distance at the
-//! default density; the host test measures it).
+//! [`FrameWarp::solve`]'s per-point row-time iteration, in its secant form as for the
+//! mesh. A rotation, the rolling-shutter row map and a monotonic lens are continuous and
+//! one-to-one, so the image of the rectangle is the region enclosed by the image of its
+//! boundary: when every boundary sample is inside the (convex) frame, so is the crop, up
+//! to the curvature of the mapped edges between samples (well below the guard distance
+//! at the default density; the host test measures it).
 //!
 //! Sample order: the left edge top to bottom (rows), the right edge top to bottom, then
 //! the inner points of the top edge and of the bottom edge, left to right. Along each

@@ -256,8 +256,13 @@ pub(crate) fn build_exact_balanced<O: OrientationSource + ?Sized>(
     scratch: &mut [[i32; 2]],
 ) -> Result<MeshStats, WarpError> {
     let stats = build_strided(warp, grid, out, stride)?;
+    // Each centre by the secant form from its corners' mean source row, with the slope
+    // of the centre solved before it.
+    let mut slope = 0i32;
     balance(grid, out, stride, scratch, |_, _, x, y, guess| {
-        Ok(warp.solve(x, y, guess)?.src)
+        let (p, c, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
+        slope = c;
+        Ok(p.src)
     })?;
     Ok(stats)
 }
@@ -428,20 +433,31 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
     let cam = warp.camera;
     let mut stats = MeshStats::default();
     let cell = (grid.cell as i32) << PX_FRAC;
-    let mut row_start_guess = 0i32;
+    // The first vertex of a row starts one cell below the source row of the row above's
+    // (with that vertex's slope c = g′); along the row each vertex starts at the source
+    // row extrapolated from its two left neighbours (2y₁ − y₂), with the left neighbour's
+    // slope, and is solved by the secant form ([`FrameWarp::solve_ray_secant`]: the
+    // plain iteration's fixed point and stopping rule in fewer lookups).
+    let (mut row_start, mut row_slope) = (0i32, 0i32);
     for j in 0..grid.rows {
         let y = j as i32 * cell;
-        let mut guess = if j == 0 {
+        let first = if j == 0 {
             y
         } else {
-            row_start_guess.saturating_add(cell)
+            row_start.saturating_add(cell)
         };
+        let (mut y1, mut y2, mut slope) = (None::<i32>, None::<i32>, row_slope);
         for i in 0..grid.cols {
             let x = i as i32 * cell;
-            let p = warp.solve(x, y, guess)?;
-            guess = p.src[1];
+            let guess = match (y1, y2) {
+                (Some(a), Some(b)) => a.saturating_mul(2).saturating_sub(b),
+                (Some(a), None) => a,
+                _ => first,
+            };
+            let (p, c, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
+            (y2, y1, slope) = (y1, Some(p.src[1]), c);
             if i == 0 {
-                row_start_guess = p.src[1];
+                (row_start, row_slope) = (p.src[1], c);
             }
             let status = VertexStatus::classify(cam, p.src, p.converged, p.in_range);
             stats.record(status, p.iterations);

@@ -610,26 +610,33 @@ impl<const K: usize> RowSolver for OnKnots<'_, '_, K> {
     }
 }
 
-/// Rows by the exact iteration (lens cameras), each node's iteration starting from the
-/// hint; the first error is kept.
+/// Rows by the exact iteration (lens cameras) in its secant form
+/// ([`FrameWarp::solve_ray_secant`]), each node's starting from the hint with the slope
+/// of the point solved before it; the first error is kept.
 struct Exact<'w, 'a, O: ?Sized> {
     warp: &'w FrameWarp<'a, O>,
     /// x of point 0 and the cell (Px raw); the walks.
     x0: i32,
     cell: i32,
     walks: [Walk; LEVELS],
+    /// c = g′ of the last point solved (Q16).
+    slope: i32,
     error: Option<WarpError>,
 }
 
 impl<O: OrientationSource + ?Sized> Exact<'_, '_, O> {
     fn solve(&mut self, x: i32, y: i32, guess: i32) -> Solved {
-        match self.warp.solve(x, y, guess) {
-            Ok(p) => Solved {
-                src: p.src,
-                converged: p.converged,
-                in_range: p.in_range,
-                effort: p.iterations,
-            },
+        let ray = self.warp.output_ray(x, y);
+        match self.warp.solve_ray_secant(ray, guess, self.slope) {
+            Ok((p, c, _)) => {
+                self.slope = c;
+                Solved {
+                    src: p.src,
+                    converged: p.converged,
+                    in_range: p.in_range,
+                    effort: p.iterations,
+                }
+            }
             Err(e) => {
                 self.error.get_or_insert(e);
                 Solved::default()
@@ -653,7 +660,8 @@ impl<O: OrientationSource + ?Sized> RowSolver for Exact<'_, '_, O> {
 
 /// The sparse mesh of one frame ([`MeshFit::Sparse`](super::MeshFit::Sparse)) on K
 /// knots; with lens distortion the nodes (and the points of failed segments) are solved
-/// by the exact iteration instead ([`FrameWarp::solve`]). `scratch` needs 2·cols entries.
+/// by the exact iteration instead ([`FrameWarp::solve_ray_secant`]). `scratch` needs
+/// 2·cols entries.
 pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
     warp: &FrameWarp<'_, O>,
     grid: MeshGrid,
@@ -670,6 +678,7 @@ pub fn build_sparse<O: OrientationSource + ?Sized, const K: usize>(
             x0,
             cell,
             walks,
+            slope: 0,
             error: None,
         };
         let (mut v, mut c) = (exact(0, vertex_walks(grid)), exact(cell / 2, CENTRE_WALKS));
@@ -1039,6 +1048,7 @@ mod tests {
             (camera(1280, 720, 1000.0, [0.0; 2]), 65_536 / 200),
             // With a lens (nodes by the exact iteration).
             (camera(320, 240, 250.0, [-0.1, 0.02]), 65_536 / 200),
+            (camera(1280, 720, 1000.0, [-0.1, 0.02]), 65_536 / 200),
         ] {
             let (sparse, s) = build(&cam, &tl, MeshFit::Sparse);
             let (exact, e) = build(&cam, &tl, MeshFit::Balanced);
@@ -1058,8 +1068,18 @@ mod tests {
             // moves). At f = 250 px the same cells span 4× the angle: many segments fail
             // the check and are solved.
             let grid = MeshGrid::covering(&cam, 16).unwrap();
-            if cam.width() == 1280 {
+            if cam.width() == 1280 && !cam.has_distortion() {
                 assert!(s.iterations < grid.len() as u32 / 2, "{s:?} {}", grid.len());
+            }
+            // With a lens every node is an exact solve, in its secant form from the hint:
+            // measured 3,922 lookups for the 3,726 vertices (7,735 by the plain
+            // iteration). The exact vertices take 5,005 lookups without the lens and
+            // 6,877 with it (17,010 and 16,673 by the plain iteration).
+            if cam.width() == 1280 {
+                assert!(e.iterations < 2 * grid.len() as u32, "{e:?}");
+            }
+            if cam.width() == 1280 && cam.has_distortion() {
+                assert!(s.iterations < 5_000, "{s:?}");
             }
         }
     }
