@@ -17,6 +17,7 @@
 use crate::camera::{Camera, PX_FRAC};
 
 use super::knots::DEFAULT_KNOTS;
+use super::solve::LineStart;
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// A grid of output vertices: `cols` × `rows` at a pitch of `cell` px.
@@ -446,16 +447,12 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
         } else {
             row_start.saturating_add(cell)
         };
-        let (mut y1, mut y2, mut slope) = (None::<i32>, None::<i32>, row_slope);
+        let mut left = LineStart::with_slope(row_slope);
         for i in 0..grid.cols {
             let x = i as i32 * cell;
-            let guess = match (y1, y2) {
-                (Some(a), Some(b)) => a.saturating_mul(2).saturating_sub(b),
-                (Some(a), None) => a,
-                _ => first,
-            };
-            let (p, c, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, slope)?;
-            (y2, y1, slope) = (y1, Some(p.src[1]), c);
+            let guess = left.next(first);
+            let (p, c, _) = warp.solve_ray_secant(warp.output_ray(x, y), guess, left.slope)?;
+            left.push(p.src[1], c);
             if i == 0 {
                 (row_start, row_slope) = (p.src[1], c);
             }

@@ -223,6 +223,44 @@ impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {
     }
 }
 
+/// The start of the next point's [`FrameWarp::solve_ray_secant`] along a line of points
+/// (the strips down the frame, the vertices along a mesh row): a value of the last two
+/// points extrapolated linearly, 2v₁ − v₂ (v₁ alone after one point), and the slope
+/// c = g′ of the last point.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct LineStart {
+    last: Option<i32>,
+    before: Option<i32>,
+    /// c of the last point (Q16; 0 before any: a plain first step).
+    pub(crate) slope: i32,
+}
+
+impl LineStart {
+    /// A line whose first point starts with `slope`.
+    pub(crate) fn with_slope(slope: i32) -> Self {
+        Self {
+            slope,
+            ..Self::default()
+        }
+    }
+
+    /// The extrapolated value; `first` before any point.
+    #[inline(always)]
+    pub(crate) fn next(&self, first: i32) -> i32 {
+        match (self.last, self.before) {
+            (Some(a), Some(b)) => a.saturating_mul(2).saturating_sub(b),
+            (Some(a), None) => a,
+            _ => first,
+        }
+    }
+
+    /// Records a solved point's value and slope.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, value: i32, slope: i32) {
+        (self.before, self.last, self.slope) = (self.last, Some(value), slope);
+    }
+}
+
 /// Whether rows `a` (row time `t_a`) and `b` have the same row time: decided without the
 /// division of [`Camera::row_time`] when both clamp to the same row (equal) or when the
 /// clamped rows are at least two nanoseconds' worth of readout apart (different: the

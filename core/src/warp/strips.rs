@@ -31,6 +31,7 @@ use crate::math::Quat;
 use crate::time::Instant;
 
 use super::knots::Knots;
+use super::solve::LineStart;
 use super::{FrameWarp, OrientationSource, WarpError};
 
 /// Fraction bits of each homography entry, row-major.
@@ -233,18 +234,13 @@ impl<const S: usize> StripTable<S> {
     pub fn build<O: OrientationSource + ?Sized>(
         warp: &FrameWarp<'_, O>,
     ) -> Result<Self, WarpError> {
-        // d₁, d₂ (the shifts of the two strips above, once known) and c of the strip
-        // above; the first strip starts at its own row with a plain first step.
-        let (mut d1, mut d2, mut slope) = (None::<i32>, None::<i32>, 0i32);
+        // The shifts d of the strips above and the slope of the last; the first strip
+        // starts at its own row with a plain first step.
+        let mut above = LineStart::default();
         Self::build_with(warp, |x, y| {
-            let shift = match (d1, d2) {
-                (Some(a), Some(b)) => a.saturating_mul(2).saturating_sub(b),
-                (Some(a), None) => a,
-                _ => 0,
-            };
-            let ray = warp.output_ray(x, y);
-            let (p, c, rel) = warp.solve_ray_secant(ray, y.saturating_add(shift), slope)?;
-            (d2, d1, slope) = (d1, Some(p.src[1].saturating_sub(y)), c);
+            let guess = y.saturating_add(above.next(0));
+            let (p, c, rel) = warp.solve_ray_secant(warp.output_ray(x, y), guess, above.slope)?;
+            above.push(p.src[1].saturating_sub(y), c);
             let rel = match rel {
                 Some(r) => r,
                 None => warp.relative_rotation(p.row_time)?,
