@@ -2,19 +2,9 @@
 //! message that names the file, the line and the problem — and never panics.
 
 use std::path::Path;
-use std::process::Command;
 
-fn gyrowarp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_gyrowarp"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::gyrowarp;
 
 const CAMERA: &str = "width = 640\nheight = 480\nfx = 500.0\nfy = 500.0\ncx = 319.5\ncy = 239.5\nreadout_time = 0.01\n";
 

@@ -3,22 +3,12 @@
 //! without saying so.
 
 use std::path::Path;
-use std::process::Command;
 
 use gyrowarp_sim::dataset::{self, Dataset};
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig, TrackConfig};
 
-fn gyrowarp(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_gyrowarp"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::gyrowarp;
 
 fn small(effects: &[&str], accel: bool, tracks: usize) -> Dataset {
     let mut cfg = SimConfig {

@@ -23,6 +23,7 @@ use crate::math::{Accel, Mat3, Quat, Rate, Vec3, Q30};
 
 use super::lowpass::{LowpassError, LowpassInverse};
 use super::ImuSample;
+use crate::time::Duration;
 
 /// Errors of a calibration that cannot be applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -280,6 +281,59 @@ impl Calibration {
     pub fn gyro_bias(&self) -> Vec3<Rate> {
         self.bias
     }
+
+    /// The calibration as its raw fixed-point values, to be compiled into firmware as a
+    /// constant ([`Calibration::from_bits`]): `gyrowarp firmware-model` runs
+    /// [`Calibration::new`] on the host, with its f64 arithmetic and checks, and writes
+    /// these.
+    pub const fn to_bits(&self) -> CalibrationBits {
+        CalibrationBits {
+            gyro_matrix: self.gyro_matrix.to_bits(),
+            accel_matrix: self.accel_matrix.to_bits(),
+            gyro_bias: self.bias.to_bits(),
+            g_sensitivity: self.g_sensitivity.to_bits(),
+            gyro_lowpass_ns: self.lowpass.tau().nanos(),
+        }
+    }
+
+    /// The calibration from its raw values, in a constant: no f64 arithmetic on the
+    /// target. Every bit pattern is a calibration the sample path can run (its products
+    /// saturate); τ is clamped to the low-pass inverse's range.
+    pub const fn from_bits(b: CalibrationBits) -> Self {
+        let g = b.g_sensitivity;
+        Self {
+            gyro_matrix: Mat3::from_bits(b.gyro_matrix),
+            accel_matrix: Mat3::from_bits(b.accel_matrix),
+            bias: Vec3::<Rate>::from_bits(b.gyro_bias),
+            g_sensitivity: Vec3::<Q30>::from_bits(g),
+            has_g: g[0] != 0 || g[1] != 0 || g[2] != 0,
+            lowpass: LowpassInverse::from_tau(Duration::from_nanos(b.gyro_lowpass_ns)),
+        }
+    }
+}
+
+/// A [`Calibration`]'s raw fixed-point values ([`Calibration::to_bits`],
+/// [`Calibration::from_bits`]).
+///
+/// | field | format | range | resolution |
+/// |---|---|---|---|
+/// | `gyro_matrix` C = R_rot · P · M⁻¹, row-major | [`Q30`] raw | [−2, 2) | 2⁻³⁰ |
+/// | `accel_matrix` A = R_rot · P, row-major | [`Q30`] raw | [−2, 2) | 2⁻³⁰ |
+/// | `gyro_bias` b, IMU axes | [`Rate`] raw (I7F25) | [−64, 64) rad/s | 3.0·10⁻⁸ rad/s |
+/// | `g_sensitivity` G, IMU axes | [`Q30`] raw | [−2, 2) rad/s per m/s² | 9.3·10⁻¹⁰ |
+/// | `gyro_lowpass_ns` τ | ns | [0, 10⁸] (0.1 s) | 1 ns |
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CalibrationBits {
+    /// C = R_rot · P · M⁻¹, Q30 raw, rows.
+    pub gyro_matrix: [[i32; 3]; 3],
+    /// A = R_rot · P, Q30 raw, rows.
+    pub accel_matrix: [[i32; 3]; 3],
+    /// b, [`Rate`] raw.
+    pub gyro_bias: [i32; 3],
+    /// G, Q30 raw.
+    pub g_sensitivity: [i32; 3],
+    /// τ of the gyro's first-order low-pass, ns (0: none).
+    pub gyro_lowpass_ns: i64,
 }
 
 fn mul3(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
@@ -418,4 +472,43 @@ mod tests {
         .unwrap();
         assert_eq!(cal.lowpass().tau().nanos(), 4_000_000);
     }
+
+    #[test]
+    fn bits_round_trip_and_clamp_the_lowpass() {
+        let cal = Calibration::new(&CalibrationConfig {
+            gyro_bias: [0.01, -0.02, 0.005],
+            gyro_scale: [0.02, -0.01, 0.03],
+            g_sensitivity: [0.0, -2e-4, 0.0],
+            imu_axes: ImuAxes::parse("yXz").unwrap(),
+            imu_rotation: [0.05, -0.02, 0.3],
+            gyro_lowpass: 0.004,
+            ..Default::default()
+        })
+        .unwrap();
+        let bits = cal.to_bits();
+        assert_eq!(Calibration::from_bits(bits), cal);
+        assert_eq!(bits.gyro_lowpass_ns, 4_000_000);
+        // yXz: camera x = −IMU y, so A's first row is (0, −1, 0) rotated by R_rot.
+        assert!(bits.accel_matrix[0][1] < -(1 << 29), "{bits:?}");
+        assert_eq!(
+            Calibration::from_bits(Calibration::IDENTITY.to_bits()),
+            Calibration::IDENTITY
+        );
+        // G = 0 skips the G products; any non-zero entry turns them on.
+        let g = CalibrationBits {
+            g_sensitivity: [0, 0, 1],
+            ..Calibration::IDENTITY.to_bits()
+        };
+        assert!(Calibration::from_bits(g).has_g && !Calibration::IDENTITY.has_g);
+        // τ out of range is clamped, never a panic.
+        for (ns, want) in [(-5, 0), (i64::MIN, 0), (i64::MAX, MAX_TAU_NS), (7, 7)] {
+            let b = CalibrationBits {
+                gyro_lowpass_ns: ns,
+                ..bits
+            };
+            assert_eq!(Calibration::from_bits(b).lowpass().tau().nanos(), want);
+        }
+    }
+
+    const MAX_TAU_NS: i64 = super::super::lowpass::MAX_TAU.nanos();
 }

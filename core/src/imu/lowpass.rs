@@ -95,6 +95,24 @@ impl LowpassInverse {
         })
     }
 
+    /// The inverse for a τ already in [`Duration`], clamped to [0, [`MAX_TAU`]]: the
+    /// constant form, for a τ computed elsewhere (a calibration compiled into firmware,
+    /// [`super::Calibration::from_bits`]).
+    pub const fn from_tau(tau: Duration) -> Self {
+        let (n, max) = (tau.nanos(), MAX_TAU.nanos());
+        let n = if n < 0 {
+            0
+        } else if n > max {
+            max
+        } else {
+            n
+        };
+        Self {
+            tau: Duration::from_nanos(n),
+            last: None,
+        }
+    }
+
     /// τ.
     pub const fn tau(&self) -> Duration {
         self.tau

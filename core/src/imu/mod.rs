@@ -7,6 +7,6 @@ pub mod drivers;
 pub mod lowpass;
 pub mod sample;
 
-pub use calibration::{Calibration, CalibrationConfig, CalibrationError, ImuAxes};
+pub use calibration::{Calibration, CalibrationBits, CalibrationConfig, CalibrationError, ImuAxes};
 pub use lowpass::{LowpassError, LowpassInverse};
 pub use sample::{AccelRange, GyroRange, ImuSample, RawSample};

@@ -31,7 +31,7 @@
 use defmt_rtt as _;
 use panic_probe as _;
 
-use gyrowarp_core::camera::{Camera, CameraConfig};
+use gyrowarp_core::camera::Camera;
 use gyrowarp_core::fusion::{FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge, Icm42688, Ready};
 use gyrowarp_core::imu::drivers::SpiInterface;
@@ -180,21 +180,19 @@ fn main() -> ! {
         defmt::info!("ICM-42688-P ready: {}", imu_config);
     }
 
-    // The camera: 640 × 480, f = 500 px, 10 ms rolling-shutter readout (replace with the
-    // fitted model's numbers: `gyrowarp lab fit`).
-    let mut cam = CameraConfig::pinhole(640, 480, 500.0, 500.0, 319.5, 239.5);
-    cam.readout_time = 0.010;
-    let Ok(camera) = Camera::new(&cam) else {
+    // The camera, the IMU → camera calibration (axes, mounting rotation, gyro errors and
+    // low-pass) and the VSYNC → IMU clock map: the model the firmware is built with
+    // (boards/speedybee-f405-v4/model.toml, written into model.rs by
+    // `gyrowarp firmware-model`; the host tool has checked it with the same Camera::new).
+    let Ok(camera) = Camera::new(&board::model::CAMERA) else {
         defmt::panic!("camera refused");
     };
     let (gyro_range, accel_range) = imu_config.sample_ranges();
-    // Calibration and clock map: identity here. The board mounts the IMU turned 90° CW
-    // (Betaflight's GYRO_1_ALIGN) and the camera adds its own mounting and VSYNC-to-row-0
-    // delay: put the lab's fitted imu_axes / imu_rotation (`Calibration::new`) and
-    // time_offset (`TimeMap`) here.
     let cfg = StabilizerConfig {
         gyro_range,
         accel_range,
+        calibration: board::model::CALIBRATION,
+        time_map: board::model::TIME_MAP,
         ..StabilizerConfig::default()
     };
     // The Stabilizer keeps its copy; this one describes the tables' grid.

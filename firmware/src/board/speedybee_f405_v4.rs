@@ -48,3 +48,17 @@ pub const TABLE_BAUD: u32 = 2_000_000;
 /// Independent watchdog period, ms: the main loop feeds it every pass; a frame's table
 /// is built and sent in a few ms, so 250 ms is a hang, not a slow frame.
 pub const WATCHDOG_MS: u32 = 250;
+
+/// The camera and the IMU → camera calibration the firmware is built with:
+/// `boards/speedybee-f405-v4/model.rs`, which `gyrowarp firmware-model` writes from the
+/// model.toml beside it (camera.toml's schema). The fitted model becomes the firmware's
+/// calibration by replacing that model.toml with the one `gyrowarp lab fit --out` writes,
+/// regenerating model.rs and rebuilding; the host tool checks and converts the values
+/// (the core's `Camera::new`, `Calibration::new`, `TimeMap::from_f64`), so the target
+/// holds constants in the core's fixed point and runs no parser and no f64 code for them.
+pub mod model {
+    include!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/boards/speedybee-f405-v4/model.rs"
+    ));
+}

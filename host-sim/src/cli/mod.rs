@@ -5,6 +5,7 @@ pub mod bench_fusion;
 pub mod common;
 pub mod compare;
 pub mod demo;
+pub mod firmware_model;
 pub mod lab;
 pub mod replay;
 pub mod simulate;
@@ -46,6 +47,9 @@ pub enum Command {
     Stabilize(stabilize::StabilizeArgs),
     /// The model lab: residuals, diagnose, fit, auto.
     Lab(lab::LabArgs),
+    /// Write a model file (camera.toml, or `lab fit`'s output) as the Rust constants the
+    /// board firmware is built with: camera, fixed-point calibration, clock map.
+    FirmwareModel(firmware_model::FirmwareModelArgs),
 }
 
 /// Runs a parsed command line.
@@ -59,5 +63,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Warp(a) => warp::run(&a),
         Command::Stabilize(a) => stabilize::run(&a),
         Command::Lab(a) => lab::run(&a),
+        Command::FirmwareModel(a) => firmware_model::run(&a),
     }
 }

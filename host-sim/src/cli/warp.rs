@@ -55,6 +55,15 @@ pub enum ReadoutArg {
     BottomToTop,
 }
 
+impl From<ReadoutArg> for ReadoutDirection {
+    fn from(a: ReadoutArg) -> Self {
+        match a {
+            ReadoutArg::TopToBottom => Self::TopToBottom,
+            ReadoutArg::BottomToTop => Self::BottomToTop,
+        }
+    }
+}
+
 /// Arguments of `warp`.
 #[derive(Debug, Args)]
 pub struct WarpArgs {
@@ -108,10 +117,7 @@ fn write_bytes(path: &Path, bytes: &[u8], force: bool) -> anyhow::Result<()> {
 /// Runs `warp`.
 pub fn run(a: &WarpArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dir, a.model.as_deref())?;
-    let direction = match a.readout {
-        ReadoutArg::TopToBottom => ReadoutDirection::TopToBottom,
-        ReadoutArg::BottomToTop => ReadoutDirection::BottomToTop,
-    };
+    let direction = ReadoutDirection::from(a.readout);
     let cam = export::core_camera(&ds.camera, direction, &ds.frames)?;
     let cell = match a.format {
         Format::Dw100 => {

@@ -7,6 +7,7 @@
 //! mesh is built as soon as the IMU has passed the last instant the frame needs.
 
 pub mod agreement;
+pub mod firmware_model;
 pub mod formats;
 pub mod stmap;
 pub mod virtual_camera;
@@ -39,7 +40,18 @@ pub fn core_camera(
     direction: ReadoutDirection,
     frames: &[FrameRecord],
 ) -> anyhow::Result<Camera> {
-    let cfg = CameraConfig {
+    checked_camera(m, &core_camera_config(m, direction, frame_period(frames)))
+}
+
+/// The core's camera configuration for a camera model: its intrinsics, readout and
+/// lens, the readout direction and the frame period when known (unchecked:
+/// [`checked_camera`]).
+pub fn core_camera_config(
+    m: &CameraModel,
+    direction: ReadoutDirection,
+    frame_period: Option<f64>,
+) -> CameraConfig {
+    CameraConfig {
         width: m.width,
         height: m.height,
         fx: m.fx,
@@ -49,9 +61,13 @@ pub fn core_camera(
         readout_time: m.readout_time,
         direction,
         distortion: m.distortion.unwrap_or([0.0; 2]),
-        frame_period: frame_period(frames),
-    };
-    Camera::new(&cfg).map_err(|e| {
+        frame_period,
+    }
+}
+
+/// The core's camera of `cfg` (built from `m`), or an error that names the model's values.
+pub fn checked_camera(m: &CameraModel, cfg: &CameraConfig) -> anyhow::Result<Camera> {
+    Camera::new(cfg).map_err(|e| {
         anyhow::anyhow!(
             "camera.toml: {e} (width {}, height {}, fx {}, fy {}, readout_time {} s, frame period {:?} s, distortion {:?})",
             m.width,

@@ -1,0 +1,45 @@
+//! `gyrowarp firmware-model MODEL [--out FILE] [--readout …] [--force]`: a model file
+//! (camera.toml, or what `lab fit --out` writes) as the Rust constants the board
+//! firmware is built with (`firmware/boards/<board>/model.rs`).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+
+use super::common::{emit, load_model};
+use super::warp::ReadoutArg;
+use crate::export::firmware_model::firmware_model_source;
+
+/// Arguments of `firmware-model`.
+#[derive(Debug, Args)]
+pub struct FirmwareModelArgs {
+    /// The model file (camera.toml's schema).
+    pub model: PathBuf,
+    /// The Rust file to write (stdout without it).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Sensor readout direction.
+    #[arg(long, value_enum, default_value_t = ReadoutArg::TopToBottom)]
+    pub readout: ReadoutArg,
+    /// Replace an existing output file.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Runs `firmware-model`.
+pub fn run(a: &FirmwareModelArgs) -> anyhow::Result<()> {
+    let model = load_model(&a.model)?;
+    let name = a
+        .model
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| a.model.display().to_string());
+    let src = firmware_model_source(&model, &name, a.readout.into())
+        .with_context(|| format!("{}: the firmware cannot run this model", a.model.display()))?;
+    emit(a.out.as_ref(), &src, a.force)?;
+    if let Some(out) = &a.out {
+        eprintln!("wrote {} from {}", out.display(), a.model.display());
+    }
+    Ok(())
+}
