@@ -4,9 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use gyrowarp_core::camera::ReadoutDirection;
 use gyrowarp_sim::dataset::read_camera;
-use gyrowarp_sim::export::firmware_model::firmware_model_source;
+use gyrowarp_sim::export::firmware_model::{firmware_model_source, Sensor};
 
 mod common;
 use common::gyrowarp;
@@ -19,12 +18,12 @@ fn board_dir() -> PathBuf {
 fn firmware_model_files_are_in_step() {
     let dir = board_dir();
     let model = read_camera(&dir.join("model.toml")).unwrap();
-    let want = firmware_model_source(&model, "model.toml", ReadoutDirection::TopToBottom).unwrap();
+    let want = firmware_model_source(&model, "model.toml", &Sensor::default()).unwrap();
     let have = std::fs::read_to_string(dir.join("model.rs")).unwrap();
     assert!(
         have == want,
         "{}/model.rs is not the output for model.toml beside it; regenerate it:\n    \
-         gyrowarp firmware-model firmware/boards/speedybee-f405-v4/model.toml \
+         gyrowarp firmware-model firmware/boards/speedybee-f405-v4/model.toml --fps 30 \
          --out firmware/boards/speedybee-f405-v4/model.rs --force",
         dir.display()
     );

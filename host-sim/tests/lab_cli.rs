@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use gyrowarp_sim::dataset::{self, Dataset};
+use gyrowarp_sim::export::firmware_model;
 use gyrowarp_sim::simulate::{simulate, Scenario, SimConfig, TrackConfig};
 
 mod common;
@@ -369,6 +370,18 @@ fn demo_shows_the_error_fall_and_writes_the_report() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("staircase.png") && html.contains("Diagnosis"));
+    // the fitted model as the firmware's constants, in step with model.toml
+    let model = dataset::read_camera(&out.join("model.toml")).unwrap();
+    let firmware = firmware_model::firmware_model_source(
+        &model,
+        "model.toml",
+        &firmware_model::Sensor::default(),
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("model.rs")).unwrap(),
+        firmware
+    );
     // the stabilization step: the causal filter reduces the jitter within the crop
     let bell = text
         .lines()

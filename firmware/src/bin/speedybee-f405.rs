@@ -181,9 +181,10 @@ fn main() -> ! {
     }
 
     // The camera, the IMU → camera calibration (axes, mounting rotation, gyro errors and
-    // low-pass) and the VSYNC → IMU clock map: the model the firmware is built with
-    // (boards/speedybee-f405-v4/model.toml, written into model.rs by
-    // `gyrowarp firmware-model`; the host tool has checked it with the same Camera::new).
+    // low-pass), the VSYNC → IMU clock map and the frame period: the model the firmware
+    // is built with (boards/speedybee-f405-v4/model.toml and the frame rate, written
+    // into model.rs by `gyrowarp firmware-model`, which has checked them with the same
+    // Camera::new).
     let Ok(camera) = Camera::new(&board::model::CAMERA) else {
         defmt::panic!("camera refused");
     };
@@ -193,6 +194,7 @@ fn main() -> ! {
         accel_range,
         calibration: board::model::CALIBRATION,
         time_map: board::model::TIME_MAP,
+        frame_period_us: board::model::FRAME_PERIOD_US,
         ..StabilizerConfig::default()
     };
     // The Stabilizer keeps its copy; this one describes the tables' grid.

@@ -19,6 +19,7 @@ use super::compare::compare_orientations;
 use super::lab::{diagnosis_text, residual_breakdown, staircase_plot, through_core_text};
 use super::stabilize::measure;
 use crate::core_run::{core_calibration, frame_orientations};
+use crate::export::firmware_model::{firmware_model_source, Sensor};
 use crate::export::{Smoother, WarpSettings};
 use crate::lab::auto::auto;
 use crate::lab::core_tables::{through_core, CoreOptions};
@@ -319,6 +320,16 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
         ]);
     }
 
+    // The fitted model as the board firmware's constants (firmware/boards/*/model.rs).
+    let firmware_path = a.out.join("model.rs");
+    let firmware_src = firmware_model_source(&r.model, "model.toml", &Sensor::default())?;
+    write_output(&firmware_path, &firmware_src, false)?;
+    println!(
+        "   firmware constants (gyrowarp firmware-model) → {}: with model.toml, the board's \
+         firmware/boards/speedybee-f405-v4/ pair",
+        firmware_path.display()
+    );
+
     // fitted against truth
     let truth_m = true_model(&truth);
     let mut rows_t = Vec::new();
@@ -486,7 +497,9 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
          tables; with the default filter (`vqf` with its bias estimators) it also holds what \
          its gyro-bias estimate does to the motion between frames (the core warps with the \
          strapdown of the bias-corrected gyro, so the accelerometer correction never moves \
-         the image).",
+         the image). `model.rs` beside model.toml holds the same model as the constants the \
+         board firmware is built with (`gyrowarp firmware-model`; copy both into \
+         firmware/boards/speedybee-f405-v4/).",
     );
     h.table(
         &[

@@ -1,4 +1,4 @@
-//! `gyrowarp firmware-model MODEL [--out FILE] [--readout …] [--force]`: a model file
+//! `gyrowarp firmware-model MODEL [--out FILE] [--fps F] [--readout …] [--force]`: a model file
 //! (camera.toml, or what `lab fit --out` writes) as the Rust constants the board
 //! firmware is built with (`firmware/boards/<board>/model.rs`).
 
@@ -9,7 +9,7 @@ use clap::Args;
 
 use super::common::{emit, load_model};
 use super::warp::ReadoutArg;
-use crate::export::firmware_model::firmware_model_source;
+use crate::export::firmware_model::{firmware_model_source, Sensor};
 
 /// Arguments of `firmware-model`.
 #[derive(Debug, Args)]
@@ -19,6 +19,10 @@ pub struct FirmwareModelArgs {
     /// The Rust file to write (stdout without it).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Frames per second (the VSYNC rate): the camera's frame period and the board's
+    /// missing-VSYNC check.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
     /// Sensor readout direction.
     #[arg(long, value_enum, default_value_t = ReadoutArg::TopToBottom)]
     pub readout: ReadoutArg,
@@ -35,8 +39,15 @@ pub fn run(a: &FirmwareModelArgs) -> anyhow::Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| a.model.display().to_string());
-    let src = firmware_model_source(&model, &name, a.readout.into())
-        .with_context(|| format!("{}: the firmware cannot run this model", a.model.display()))?;
+    let src = firmware_model_source(
+        &model,
+        &name,
+        &Sensor {
+            direction: a.readout.into(),
+            fps: a.fps,
+        },
+    )
+    .with_context(|| format!("{}: the firmware cannot run this model", a.model.display()))?;
     emit(a.out.as_ref(), &src, a.force)?;
     if let Some(out) = &a.out {
         eprintln!("wrote {} from {}", out.display(), a.model.display());
