@@ -21,7 +21,7 @@
 
 use core::fmt;
 
-use gyrowarp_core::camera::{Camera, CameraConfig};
+use gyrowarp_core::camera::Camera;
 use gyrowarp_core::fusion::{FilterKind, FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::{AccelRange, GyroRange};
 use gyrowarp_core::pipeline::{
@@ -33,6 +33,17 @@ use heapless::spsc::Queue;
 mod log {
     use super::RawReading;
     include!(concat!(env!("OUT_DIR"), "/replay_log.rs"));
+}
+
+/// The log's camera, calibration, clock map and frame period: `replay/hover/model.rs`,
+/// which `gyrowarp firmware-model camera.toml --fps 30` writes from the log's
+/// camera.toml (the board's way of taking a model, `board::speedybee_f405_v4::model`;
+/// a host-sim test keeps the two files in step).
+pub mod model {
+    include!(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/replay/hover/model.rs"
+    ));
 }
 
 /// Orientations the timeline holds: 40 ms at 1 kHz (the 40 ms of timeline), more
@@ -69,23 +80,23 @@ fn mahony() -> Mahony {
     Mahony::new(params, MahonyParams::default().into())
 }
 
-/// The replay's pipeline settings: the log's ranges, Mahony with rest bias, 30 fps.
+/// The replay's pipeline settings: the log's ranges, Mahony with rest bias, the model's
+/// calibration, clock map and frame period (30 fps).
 pub fn config() -> StabilizerConfig {
     StabilizerConfig {
         gyro_range: GyroRange::Dps250,
         accel_range: AccelRange::G4,
         filter: FilterKind::Mahony,
-        frame_period_us: 33_333,
+        calibration: model::CALIBRATION,
+        time_map: model::TIME_MAP,
+        frame_period_us: model::FRAME_PERIOD_US,
         ..StabilizerConfig::default()
     }
 }
 
 /// The log's camera; None if its numbers are refused (they are not: a test checks).
 pub fn camera() -> Option<Camera> {
-    let (w, h, fx, fy, cx, cy, readout) = log::CAMERA;
-    let mut c = CameraConfig::pinhole(w, h, fx, fy, cx, cy);
-    c.readout_time = readout;
-    Camera::new(&c).ok()
+    Camera::new(&model::CAMERA).ok()
 }
 
 /// What the run did, checked at its end.

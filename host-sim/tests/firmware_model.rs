@@ -11,22 +11,31 @@ mod common;
 use common::gyrowarp;
 
 fn board_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../firmware/boards/speedybee-f405-v4")
+    firmware_dir().join("boards/speedybee-f405-v4")
 }
 
+fn firmware_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../firmware")
+}
+
+/// Every model the firmware includes: the board's, and the replayed log's camera.
 #[test]
 fn firmware_model_files_are_in_step() {
-    let dir = board_dir();
-    let model = read_camera(&dir.join("model.toml")).unwrap();
-    let want = firmware_model_source(&model, "model.toml", &Sensor::default()).unwrap();
-    let have = std::fs::read_to_string(dir.join("model.rs")).unwrap();
-    assert!(
-        have == want,
-        "{}/model.rs is not the output for model.toml beside it; regenerate it:\n    \
-         gyrowarp firmware-model firmware/boards/speedybee-f405-v4/model.toml --fps 30 \
-         --out firmware/boards/speedybee-f405-v4/model.rs --force",
-        dir.display()
-    );
+    for (dir, model) in [
+        ("boards/speedybee-f405-v4", "model.toml"),
+        ("replay/hover", "camera.toml"),
+    ] {
+        let path = firmware_dir().join(dir);
+        let parsed = read_camera(&path.join(model)).unwrap();
+        let want = firmware_model_source(&parsed, model, &Sensor::default()).unwrap();
+        let have = std::fs::read_to_string(path.join("model.rs")).unwrap();
+        assert!(
+            have == want,
+            "firmware/{dir}/model.rs is not the output for the {model} beside it; \
+             regenerate it:\n    gyrowarp firmware-model firmware/{dir}/{model} --fps 30 \
+             --out firmware/{dir}/model.rs --force"
+        );
+    }
 }
 
 #[test]
