@@ -44,8 +44,9 @@ impl Default for Sensor {
     }
 }
 
-/// The largest frame rate accepted, fps.
-pub const MAX_FPS: f64 = 1000.0;
+/// The frame rates accepted, fps: a video camera's, from 1 fps to a 1 kHz high-speed
+/// sensor (so the period, 1 ms to 1 s, is a few whole µs and fits the board's u32).
+pub const FPS_RANGE: core::ops::RangeInclusive<f64> = 1.0..=1000.0;
 
 /// The Rust source of `model`'s constants `CAMERA`, `FRAME_PERIOD_US`, `CALIBRATION` and
 /// `TIME_MAP` for a `sensor`; `model_name` (the model's file name) is named in the header.
@@ -56,8 +57,13 @@ pub fn firmware_model_source(
     model_name: &str,
     sensor: &Sensor,
 ) -> anyhow::Result<String> {
-    if !(sensor.fps > 0.0 && sensor.fps <= MAX_FPS) {
-        anyhow::bail!("the frame rate {} fps is not in (0, {MAX_FPS}]", sensor.fps);
+    if !FPS_RANGE.contains(&sensor.fps) {
+        anyhow::bail!(
+            "the frame rate {} fps is not in [{}, {}]",
+            sensor.fps,
+            FPS_RANGE.start(),
+            FPS_RANGE.end()
+        );
     }
     let period_us = (1e6 / sensor.fps).round() as u32;
     let camera = core_camera_config(model, sensor.direction, Some(1.0 / sensor.fps));
@@ -295,13 +301,13 @@ mod tests {
         m.readout_time = 0.04;
         let e = firmware_model_source(&m, "m.toml", &Sensor::default()).unwrap_err();
         assert!(format!("{e:#}").contains("readout_time 0.04 s"), "{e:#}");
-        for fps in [0.0, -30.0, f64::NAN, f64::INFINITY, 1001.0] {
+        for fps in [0.0, 0.5, -30.0, f64::NAN, f64::INFINITY, 1001.0] {
             let sensor = Sensor {
                 fps,
                 ..Sensor::default()
             };
             let e = firmware_model_source(&model(), "m.toml", &sensor).unwrap_err();
-            assert!(format!("{e:#}").contains("not in (0, 1000]"), "{e:#}");
+            assert!(format!("{e:#}").contains("not in [1, 1000]"), "{e:#}");
         }
     }
 }
