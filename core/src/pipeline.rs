@@ -47,9 +47,11 @@
 //! to the first frame's mid-readout orientation.
 
 pub mod fifo_in;
+pub mod model_id;
 pub mod wire_out;
 
 pub use fifo_in::{start_imu, FifoRead, ImuLink, LinkFaults};
+pub use model_id::model_id;
 pub use wire_out::{stream_gwmt, StreamError};
 
 use heapless::spsc::Consumer;

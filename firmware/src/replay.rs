@@ -12,7 +12,8 @@
 //!                     Stabilizer::service(timer_us) ──┴→ strip table ─stream_gwmt→ CRC-32
 //! ```
 //!
-//! and for every finished frame one line: the frame, its VSYNC instant, where its
+//! and first the model id ([`model_id()`] of the constants in [`model`]), then for every
+//! finished frame one line: the frame, its VSYNC instant, where its
 //! table came from, the orientation, the CRC-32 of the frame's GWMT mesh table (64-px
 //! cells, streamed, never held whole) and of its strip rotations; every
 //! [`FULL_EVERY`]-th frame also every strip and mesh row [`MESH_ROW`] in full. Only
@@ -25,7 +26,8 @@ use gyrowarp_core::camera::Camera;
 use gyrowarp_core::fusion::{FilterKind, FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::{AccelRange, GyroRange};
 use gyrowarp_core::pipeline::{
-    stream_gwmt, FrameOutput, ImuInput, RawReading, Stabilizer, StabilizerConfig, WarpSource,
+    model_id, stream_gwmt, FrameOutput, ImuInput, RawReading, Stabilizer, StabilizerConfig,
+    WarpSource,
 };
 use gyrowarp_core::warp::crc32::Crc32;
 use heapless::spsc::Queue;
@@ -120,6 +122,14 @@ pub fn replay_text<W: fmt::Write>(out: &mut W) -> Result<bool, fmt::Error> {
         writeln!(out, "replay: camera refused")?;
         return Ok(false);
     };
+    // The model's CRC-32 over the constants as compiled (the id in model.rs's header).
+    let id = model_id(
+        &model::CAMERA,
+        &cfg.calibration,
+        &cfg.time_map,
+        cfg.frame_period_us,
+    );
+    writeln!(out, "model {id:#010x}")?;
     let mut s = match Replay::with_filter(cfg, cam, mahony()) {
         Ok(s) => s,
         Err(e) => {
@@ -267,6 +277,24 @@ mod tests {
     fn is_fresh_frame(line: &str) -> bool {
         let fields: Vec<&str> = line.split(' ').collect();
         fields.len() == FRAME_HEADER.split(' ').count() && fields[2] == "fresh"
+    }
+
+    #[test]
+    fn the_model_id_of_the_compiled_constants_is_the_one_in_the_header() {
+        // model.rs states the id `gyrowarp firmware-model` computed from the model's f64
+        // values; the constants as compiled (f64 literals, raw bits) give the same.
+        let src = include_str!("../replay/hover/model.rs");
+        let stated = src
+            .lines()
+            .find_map(|l| l.strip_prefix("// Model id "))
+            .and_then(|l| l.split(' ').next())
+            .expect("model.rs names its id");
+        let mut text = String::new();
+        replay_text(&mut text).unwrap();
+        assert_eq!(
+            text.lines().next(),
+            Some(format!("model {stated}").as_str())
+        );
     }
 
     #[test]

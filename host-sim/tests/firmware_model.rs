@@ -27,7 +27,9 @@ fn firmware_model_files_are_in_step() {
     ] {
         let path = firmware_dir().join(dir);
         let parsed = read_camera(&path.join(model)).unwrap();
-        let want = firmware_model_source(&parsed, model, &Sensor::default()).unwrap();
+        let want = firmware_model_source(&parsed, model, &Sensor::default())
+            .unwrap()
+            .source;
         let have = std::fs::read_to_string(path.join("model.rs")).unwrap();
         assert!(
             have == want,
@@ -46,8 +48,14 @@ fn the_command_writes_once_and_refuses_to_overwrite() {
     let out = tmp.join("model.rs");
     let _ = std::fs::remove_file(&out);
     let (m, o) = (model.to_str().unwrap(), out.to_str().unwrap());
-    let (code, stdout, _) = gyrowarp(&["firmware-model", m]);
+    let (code, stdout, err) = gyrowarp(&["firmware-model", m]);
     assert_eq!(code, 0);
+    // The id on stderr is the one in the header, which the board logs.
+    let id = err
+        .trim()
+        .strip_prefix("model id ")
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(stdout.contains(&format!("// Model id {id} ")), "{stdout}");
     assert_eq!(
         stdout,
         std::fs::read_to_string(board_dir().join("model.rs")).unwrap()

@@ -380,7 +380,11 @@ fn demo_shows_the_error_fall_and_writes_the_report() {
     .unwrap();
     assert_eq!(
         std::fs::read_to_string(out.join("model.rs")).unwrap(),
-        firmware
+        firmware.source
+    );
+    assert!(
+        text.contains(&format!("model id {:#010x}", firmware.id)),
+        "{text}"
     );
     // the stabilization step: the causal filter reduces the jitter within the crop
     let bell = text

@@ -4,6 +4,8 @@
 // core's own constructors (Camera::new, Calibration::new, TimeMap::from_f64). To change
 // them, edit camera.toml (or replace it with the model `gyrowarp lab fit --out` writes)
 // and run `gyrowarp firmware-model camera.toml --fps 30 --out model.rs --force` beside it.
+//
+// Model id 0x3bf47343 (gyrowarp_core::pipeline::model_id): the board logs it at start-up.
 
 use gyrowarp_core::camera::{CameraConfig, ReadoutDirection};
 use gyrowarp_core::imu::{Calibration, CalibrationBits};

@@ -36,7 +36,7 @@ use gyrowarp_core::fusion::{FusionParams, Mahony, MahonyParams, RestParams};
 use gyrowarp_core::imu::drivers::icm42688::{Config as ImuConfig, FsyncEdge, Icm42688, Ready};
 use gyrowarp_core::imu::drivers::SpiInterface;
 use gyrowarp_core::pipeline::{
-    start_imu, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
+    model_id, start_imu, ImuInput, ImuLink, Stabilizer, StabilizerConfig, WarpSource,
 };
 use gyrowarp_firmware::board::current as board;
 use gyrowarp_firmware::frame_loop::{FrameLoop, Hardware};
@@ -243,13 +243,22 @@ fn main() -> ! {
         NVIC::unmask(Interrupt::EXTI4);
     }
     let mut hw = Board { tx };
+    // The model's CRC-32 over the numbers in flash: `gyrowarp firmware-model` prints the
+    // same for the model.toml it wrote them from.
+    let model = &board::model::CAMERA;
     defmt::info!(
-        "gyrowarp on {}: {} x {} px, {} strips, GWMT {}-px cells on USART1",
+        "gyrowarp on {}: {} x {} px, {} strips, GWMT {}-px cells on USART1, model {=u32:#010x}",
         board::NAME,
-        640,
-        480,
+        model.width,
+        model.height,
         STRIPS,
-        MESH_CELL
+        MESH_CELL,
+        model_id(
+            model,
+            &board::model::CALIBRATION,
+            &board::model::TIME_MAP,
+            board::model::FRAME_PERIOD_US
+        )
     );
     let mut sent = 0u32;
     loop {

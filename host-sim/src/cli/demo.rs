@@ -322,11 +322,12 @@ pub fn run(a: &DemoArgs) -> anyhow::Result<()> {
 
     // The fitted model as the board firmware's constants (firmware/boards/*/model.rs).
     let firmware_path = a.out.join("model.rs");
-    let firmware_src = firmware_model_source(&r.model, "model.toml", &Sensor::default())?;
-    write_output(&firmware_path, &firmware_src, false)?;
+    let firmware = firmware_model_source(&r.model, "model.toml", &Sensor::default())?;
+    write_output(&firmware_path, &firmware.source, false)?;
     println!(
-        "   firmware constants (gyrowarp firmware-model) → {}: with model.toml, the board's \
-         firmware/boards/speedybee-f405-v4/ pair",
+        "   firmware constants (gyrowarp firmware-model, model id {:#010x}) → {}: with \
+         model.toml, the board's firmware/boards/speedybee-f405-v4/ pair",
+        firmware.id,
         firmware_path.display()
     );
 

@@ -39,7 +39,7 @@ pub fn run(a: &FirmwareModelArgs) -> anyhow::Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| a.model.display().to_string());
-    let src = firmware_model_source(
+    let fw = firmware_model_source(
         &model,
         &name,
         &Sensor {
@@ -48,9 +48,15 @@ pub fn run(a: &FirmwareModelArgs) -> anyhow::Result<()> {
         },
     )
     .with_context(|| format!("{}: the firmware cannot run this model", a.model.display()))?;
-    emit(a.out.as_ref(), &src, a.force)?;
-    if let Some(out) = &a.out {
-        eprintln!("wrote {} from {}", out.display(), a.model.display());
+    emit(a.out.as_ref(), &fw.source, a.force)?;
+    match &a.out {
+        Some(out) => eprintln!(
+            "wrote {} from {} (model id {:#010x}, which the board logs at start-up)",
+            out.display(),
+            a.model.display(),
+            fw.id
+        ),
+        None => eprintln!("model id {:#010x}", fw.id),
     }
     Ok(())
 }
