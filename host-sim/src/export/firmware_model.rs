@@ -3,16 +3,16 @@
 //! the camera → IMU clock map.
 //!
 //! The board binary includes the generated file (`firmware/boards/<board>/model.rs`), so
-//! the fitted model is the firmware's calibration without a parser, f64 arithmetic or a
-//! failure path on the target: the values are checked and converted here, by the core's
+//! the fitted model is the firmware's calibration without a parser, f64 arithmetic for
+//! it or a failure path on the target: the values are checked and converted here, by the core's
 //! own constructors — [`Camera::new`](gyrowarp_core::camera::Camera::new),
 //! [`Calibration::new`](gyrowarp_core::imu::Calibration::new) (its result goes out as
 //! [`CalibrationBits`], read back by the `const fn`
 //! [`Calibration::from_bits`](gyrowarp_core::imu::Calibration::from_bits)) and
 //! [`TimeMap::from_f64`](gyrowarp_core::timeline::TimeMap::from_f64). The text is
-//! laid out as rustfmt would lay it out, and is a function of the model alone (the
-//! model's file name is its only other input), so a test can check that a committed
-//! file is in step with its model.
+//! laid out as rustfmt would lay it out, and is a function of the model, its file name
+//! and the [`Sensor`] alone, so a test can check that a committed file is in step with
+//! its model. Its header names the [`model_id()`], which the board logs at start-up.
 
 use std::fmt::Write as _;
 
