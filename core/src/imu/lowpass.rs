@@ -89,10 +89,7 @@ impl LowpassInverse {
         if !(0.0..=MAX_TAU.as_secs_f64()).contains(&tau_s) {
             return Err(LowpassError::OutOfRange);
         }
-        Ok(Self {
-            tau: Duration::from_secs_f64(tau_s),
-            last: None,
-        })
+        Ok(Self::from_tau(Duration::from_secs_f64(tau_s)))
     }
 
     /// The inverse for a τ already in [`Duration`], clamped to [0, [`MAX_TAU`]]: the

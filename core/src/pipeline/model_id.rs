@@ -85,15 +85,14 @@ mod tests {
         c
     }
 
-    fn id(c: &CameraConfig, cal: &Calibration, t: &TimeMap, p: u32) -> u32 {
-        model_id(c, cal, t, p)
-    }
-
     #[test]
     fn every_number_changes_the_id() {
         let (c, cal, t) = (camera(), Calibration::IDENTITY, TimeMap::default());
-        let base = id(&c, &cal, &t, 33_333);
-        assert_eq!(base, id(&camera(), &Calibration::IDENTITY, &t, 33_333));
+        let base = model_id(&c, &cal, &t, 33_333);
+        assert_eq!(
+            base,
+            model_id(&camera(), &Calibration::IDENTITY, &t, 33_333)
+        );
         let mut ids = [0u32; 12];
         let cams: [fn(&mut CameraConfig); 6] = [
             |c| c.width = 641,
@@ -106,7 +105,7 @@ mod tests {
         for (slot, change) in ids.iter_mut().zip(cams) {
             let mut c2 = camera();
             change(&mut c2);
-            *slot = id(&c2, &cal, &t, 33_333);
+            *slot = model_id(&c2, &cal, &t, 33_333);
         }
         let bits = cal.to_bits();
         let cals = [
@@ -124,9 +123,9 @@ mod tests {
             },
         ];
         for (slot, b) in ids[6..9].iter_mut().zip(cals) {
-            *slot = id(&c, &Calibration::from_bits(b), &t, 33_333);
+            *slot = model_id(&c, &Calibration::from_bits(b), &t, 33_333);
         }
-        ids[9] = id(
+        ids[9] = model_id(
             &c,
             &cal,
             &TimeMap {
@@ -135,7 +134,7 @@ mod tests {
             },
             33_333,
         );
-        ids[10] = id(
+        ids[10] = model_id(
             &c,
             &cal,
             &TimeMap {
@@ -144,7 +143,7 @@ mod tests {
             },
             33_333,
         );
-        ids[11] = id(&c, &cal, &t, 33_334);
+        ids[11] = model_id(&c, &cal, &t, 33_334);
         for (i, a) in ids.iter().enumerate() {
             assert_ne!(*a, base, "change {i}");
             for b in &ids[i + 1..] {

@@ -55,7 +55,8 @@ pub const WATCHDOG_MS: u32 = 250;
 /// calibration by replacing that model.toml with the one `gyrowarp lab fit --out` writes,
 /// regenerating model.rs and rebuilding; the host tool checks and converts the values
 /// (the core's `Camera::new`, `Calibration::new`, `TimeMap::from_f64`), so the target
-/// holds constants in the core's fixed point and runs no parser and no f64 code for them.
+/// runs no parser, and holds the calibration and clock map as fixed-point constants (only
+/// the camera's `Camera::new` runs at start-up).
 pub mod model {
     include!(concat!(
         env!("CARGO_MANIFEST_DIR"),
