@@ -3,7 +3,7 @@
  * instructions executed between marker stores, for gyrowarp's on-target benchmarks.
  *
  * Markers: the firmware owns a 256-byte array MARKS (its address is the plugin
- * argument `marks=0x...`, read from the ELF by firmware/bench.sh). A store to
+ * argument `marks=0x...`, read from the ELF by firmware/bench.sh). A byte store to
  * MARKS[2r] opens region r (0 <= r < 128), a store to MARKS[2r + 1] closes it. Per
  * region the plugin sums the instructions executed from the opening store (exclusive)
  * to the closing store (inclusive), and keeps the number of closes and the smallest
@@ -90,9 +90,12 @@ static void on_store(unsigned int vcpu, qemu_plugin_meminfo_t info, uint64_t vad
                      void *udata)
 {
     (void)vcpu;
-    (void)info;
     (void)udata;
-    if (vaddr < marks_base || vaddr >= marks_base + 2 * REGIONS) {
+    /* Markers are byte stores. The start-up code zeroes MARKS with word stores, which
+     * would otherwise "open" every even region at once and leave them on the stack
+     * (their PCs charged to the last of them until it first closes). */
+    if (vaddr < marks_base || vaddr >= marks_base + 2 * REGIONS ||
+        qemu_plugin_mem_size_shift(info) != 0) {
         return;
     }
     unsigned off = (unsigned)(vaddr - marks_base);
