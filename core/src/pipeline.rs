@@ -5,7 +5,8 @@
 //! IMU IRQ ──ImuInput──▶ spsc queue ──▶ Stabilizer::drain ─┐   timer extension (wraps)
 //!                                                          ├─▶ calibration → filter → timeline
 //! VSYNC IRQ ──timer_us──▶ spsc queue ──▶ frame_start ─────┘
-//! main loop: Stabilizer::service(now_us) ──▶ FrameOutput { source: Fresh | LastGood | Identity, table }
+//! main loop: Stabilizer::service(now_us) ──▶ FrameOutput { source: Fresh | LastGood | Identity, table, warp }
+//!            FrameOutput::mesh() ──stream_gwmt──▶ GWMT bytes (a fresh frame's exact vertices, a fallback's strips)
 //! ```
 //!
 //! The IMU side is [`ImuLink`] ([`fifo_in`]): it reads the ICM-42688-P's FIFO,
@@ -52,7 +53,7 @@ pub mod wire_out;
 
 pub use fifo_in::{start_imu, FifoRead, ImuLink, LinkFaults};
 pub use model_id::model_id;
-pub use wire_out::{stream_gwmt, StreamError};
+pub use wire_out::{stream_gwmt, MeshSource, StreamError};
 
 use heapless::spsc::Consumer;
 
@@ -212,15 +213,35 @@ pub enum WarpSource {
 
 /// A finished frame.
 #[derive(Debug, Clone, Copy)]
-pub struct FrameOutput<'a, const S: usize> {
+pub struct FrameOutput<'a, const T: usize, const S: usize> {
     /// Frame number (counting VSYNCs from 0).
     pub frame: u32,
     /// The frame's VSYNC instant (extended timer).
     pub t_frame: Instant,
     /// Where the table came from.
     pub source: WarpSource,
-    /// The strip table to send.
+    /// The strip table (this frame's when fresh, else the fallback's).
     pub table: &'a StripTable<S>,
+    /// A fresh frame's warp problem — the camera, `t_frame`, the virtual orientation and
+    /// the timeline it was built from — for its exact mesh; `None` for a fallback.
+    pub warp: Option<FrameWarp<'a, Timeline<T>>>,
+    /// The camera.
+    pub camera: &'a Camera,
+}
+
+impl<'a, const T: usize, const S: usize> FrameOutput<'a, T, S> {
+    /// The mesh to send ([`stream_gwmt`]): a fresh frame's exact vertices, solved per
+    /// vertex from the timeline, or a fallback's strips ([`wire_out`]).
+    pub fn mesh(&self) -> MeshSource<'a, Timeline<T>, S> {
+        match self.warp {
+            Some(w) => MeshSource::Exact(w),
+            None => MeshSource::Strips {
+                camera: self.camera,
+                t_frame: self.t_frame,
+                table: self.table,
+            },
+        }
+    }
 }
 
 /// Extends the 32-bit µs timer to a monotonic [`Instant`], accepting readings a little
@@ -291,6 +312,8 @@ pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     table: StripTable<S>,
     /// Frame number of the table in `table` when it is good.
     good_frame: Option<u32>,
+    /// The virtual orientation `table` was built for (a fresh frame's exact mesh).
+    table_virtual: Quat,
     identity: StripTable<S>,
     done: Option<(u32, Instant, WarpSource)>,
     faults: Faults,
@@ -352,6 +375,7 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
             virtual_camera,
             table: identity.clone(),
             good_frame: None,
+            table_virtual: Quat::IDENTITY,
             identity,
             done: None,
             faults: Faults::default(),
@@ -487,7 +511,7 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     /// Main-loop step at timer reading `now_us`: builds the waiting frame's table when
     /// the timeline covers it, or answers it with the fallback when the IMU has stalled.
     /// Returns the frame finished by this call, if any.
-    pub fn service(&mut self, now_us: u32) -> Option<FrameOutput<'_, S>> {
+    pub fn service(&mut self, now_us: u32) -> Option<FrameOutput<'_, T, S>> {
         let p = self.pending?;
         let (_, end) = self.camera.lookup_span(p.t);
         let covered = self
@@ -559,11 +583,13 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     fn build(&mut self, p: Pending) {
         let built = self.virtual_orientation_for(p).and_then(|qv| {
             StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
+                .map(|table| (table, qv))
                 .map_err(BuildError::Warp)
         });
         match built {
-            Ok(table) => {
+            Ok((table, qv)) => {
                 self.table = table;
+                self.table_virtual = qv;
                 self.good_frame = Some(p.frame);
                 self.done = Some((p.frame, p.t, WarpSource::Fresh));
             }
@@ -596,17 +622,23 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
 
     /// The most recently finished frame (fresh or fallback), once; None if none since
     /// the last call.
-    pub fn take_output(&mut self) -> Option<FrameOutput<'_, S>> {
+    pub fn take_output(&mut self) -> Option<FrameOutput<'_, T, S>> {
         let (frame, t_frame, source) = self.done.take()?;
         let table = match source {
             WarpSource::Fresh | WarpSource::LastGood => &self.table,
             WarpSource::Identity => &self.identity,
         };
+        // Right after its build the timeline still covers a fresh frame's lookups (it is
+        // pushed to only by `drain`, which the borrow of the output keeps out).
+        let warp = (source == WarpSource::Fresh)
+            .then(|| FrameWarp::new(&self.camera, t_frame, self.table_virtual, &self.timeline));
         Some(FrameOutput {
             frame,
             t_frame,
             source,
             table,
+            warp,
+            camera: &self.camera,
         })
     }
 }
@@ -671,6 +703,8 @@ mod tests {
                 next_vsync = next_vsync.wrapping_add(FRAME_US);
             }
             if let Some(f) = s.service(t) {
+                // Only a fresh frame sends exact vertices; a fallback sends its strips.
+                assert_eq!(f.warp.is_some(), f.source == WarpSource::Fresh);
                 let _ = out.push(f.source);
             }
         }
@@ -692,10 +726,21 @@ mod tests {
                 vp.enqueue(t).unwrap();
             }
             s.drain(&mut ic, &mut vc);
+            let mut built = None;
             if let Some(f) = s.service(t) {
                 assert_eq!(f.source, WarpSource::Fresh);
                 assert_eq!(f.table.strips().len(), 8);
+                // The exact mesh's problem is the frame's: its instant and its virtual
+                // orientation, on the timeline that covers it (every vertex solves).
+                let w = f.warp.unwrap();
+                assert_eq!(w.t_frame, f.t_frame);
+                let streamed = stream_gwmt(f.mesh(), f.frame, 64, |_: &[u8]| Ok::<(), ()>(()));
+                assert!(streamed.is_ok(), "{streamed:?}");
+                built = Some(w.virtual_orientation);
                 fresh += 1;
+            }
+            if let Some(qv) = built {
+                assert_eq!(Some(qv), s.virtual_orientation());
             }
         }
         assert!(fresh >= 8, "{fresh}");

@@ -152,7 +152,14 @@ def main():
       "on the knots and the 16-px sparse mesh (`MeshFit::Sparse`: nodes every 16th vertex "
       "of a row solved on the knots, refined to every 8th and 4th where the run-time check "
       "fails, checked cubics between, docs/warp-accuracy.md); the fast mesh, "
-      "the exact strips and the exact and balanced meshes are measured for comparison.")
+      "the exact strips and the exact and balanced meshes are measured for comparison. "
+      "The `board_` rows are the SpeedyBee firmware's frame on the same timelines: its "
+      "640 × 480 camera (f = 500 px, 10 ms readout), the Stabilizer's 16 exact strips "
+      "(`board_strips_16`) and the GWMT table of 64-px cells (11 × 9 vertices, 849 B, "
+      "the CRC-32 included) streamed to a sink that only counts the bytes: a fresh "
+      "frame's exact vertices (`board_gwmt_exact`, a row-time solve per vertex) and the "
+      "strips' vertices (`board_gwmt_strips`, what a fallback frame sends, and every frame "
+      "before the exact stream).")
     p("")
     p("<!-- summary:begin -->")
     p("")
@@ -196,6 +203,14 @@ def main():
     fr = mean(m4, "frame_total")
     p(f"- Cortex-M4F whole frame (smoother + knots + 32 strips + 16-px sparse mesh): "
       f"{fr:,.0f} instructions.")
+    bs, be, bt = (mean(m4, r) for r in ("board_strips_16", "board_gwmt_exact",
+                                        "board_gwmt_strips"))
+    if bs and be and bt:
+        be1, bt1 = mean(m4, "board_gwmt_exact_1rad"), mean(m4, "board_gwmt_strips_1rad")
+        p(f"- Cortex-M4F board frame (SpeedyBee, 640 × 480: 16 strips + the 64-px GWMT table "
+          f"with exact vertices): {bs + be:,.0f} instructions at 10 rad/s; the table alone "
+          f"{be:,.0f} with exact vertices against {bt:,.0f} with the strips' (at 1 rad/s "
+          f"{be1:,.0f} against {bt1:,.0f}).")
     def m0_against_peer(what, core_name, peer):
         # An M0 update's count against the ahrs peer's, and the ratio's target.
         c, q = mean(m0, core_name), mean(m0, peer)

@@ -28,6 +28,7 @@ use gyrowarp_core::fusion::{
 };
 use gyrowarp_core::imu::{Calibration, ImuSample, RawSample};
 use gyrowarp_core::math::{Gauss, Quat, Vec3, Q30};
+use gyrowarp_core::pipeline::{stream_gwmt, MeshSource};
 use gyrowarp_core::smoother::{Bell, BellParams, CropParams};
 use gyrowarp_core::time::{Duration, Instant, TimerExtender32};
 use gyrowarp_core::timeline::{TimeMap, Timeline};
@@ -126,6 +127,25 @@ pub const MODERATE: [Region; 3] = [
     region(27, "strips_32_1rad", "frame"),
     region(28, "mesh_16px_sparse_1rad", "frame"),
 ];
+/// The SpeedyBee board's frame ([`board_camera`]: 640 × 480, 16 strips, GWMT tables of
+/// 64-px cells, 99 vertices) on the frame bench's timeline, at [`FrameBench::rate`] and at
+/// [`FrameBench::moderate_rate`]: the Stabilizer's 16 strips ([`StripTable::build`]), a
+/// fresh frame's GWMT table streamed with its exact vertices ([`stream_gwmt`],
+/// `MeshSource::Exact`: a row-time solve per vertex) and, as the board sent it before and
+/// still sends a fallback, with the strips' vertices (`MeshSource::Strips`); each stream
+/// includes the bytes' CRC-32, the sink only counts them.
+pub const BOARD: [[Region; 3]; 2] = [
+    [
+        region(29, "board_strips_16", "frame"),
+        region(30, "board_gwmt_exact", "frame"),
+        region(31, "board_gwmt_strips", "frame"),
+    ],
+    [
+        region(32, "board_strips_16_1rad", "frame"),
+        region(33, "board_gwmt_exact_1rad", "frame"),
+        region(34, "board_gwmt_strips_1rad", "frame"),
+    ],
+];
 /// The 16-px mesh, exact vertices balanced by a solve per cell (`MeshFit::Balanced`).
 pub const MESH_BALANCED: Region = region(18, "mesh_16px_balanced", "frame");
 /// The 16-px mesh, exact fit.
@@ -137,7 +157,7 @@ pub const SMOOTHER: Region = region(20, "smoother", "frame");
 pub const FRAME: Region = region(21, "frame_total", "frame");
 
 /// Every region, in table order.
-pub const REGIONS: [Region; 28] = [
+pub const REGIONS: [Region; 34] = [
     EMPTY,
     SAMPLE_PATH,
     FILTER_REST[0],
@@ -166,6 +186,12 @@ pub const REGIONS: [Region; 28] = [
     MODERATE[0],
     MODERATE[1],
     MODERATE[2],
+    BOARD[0][0],
+    BOARD[0][1],
+    BOARD[0][2],
+    BOARD[1][0],
+    BOARD[1][1],
+    BOARD[1][2],
 ];
 
 /// The marker store of region `index / 2`, between compiler fences. Inlined: as a call
@@ -428,6 +454,83 @@ pub fn bench_camera() -> Result<Camera, CameraError> {
     Camera::new(&c)
 }
 
+/// The camera of the board regions ([`BOARD`]): the SpeedyBee F405 V4 firmware's model
+/// (firmware/boards/speedybee-f405-v4/model.toml): 640 × 480, f = 500 px, 10 ms readout.
+pub fn board_camera() -> Result<Camera, CameraError> {
+    let mut c = CameraConfig::pinhole(640, 480, 500.0, 500.0, 319.5, 239.5);
+    c.readout_time = 0.01;
+    Camera::new(&c)
+}
+
+/// Strips of the board's Stabilizer.
+pub const BOARD_STRIPS: usize = 16;
+/// The board's GWMT cell, px.
+pub const BOARD_CELL: u16 = 64;
+
+/// What the board frames produced (for the check line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BoardOutcome {
+    /// Sum of the exact tables' CRC-32s.
+    pub exact_crcs: u64,
+    /// Sum of the strip-vertex tables' CRC-32s.
+    pub strips_crcs: u64,
+    /// Bytes streamed per table (both kinds: the same layout).
+    pub table_bytes: usize,
+    /// Frames that failed.
+    pub errors: u32,
+}
+
+/// The [`BOARD`] regions `regions` on `timeline`: per frame the smoother (not measured;
+/// the board's 10 % crop), the 16 strips, the exact stream and the strips' stream.
+pub fn run_board_frames<const N: usize>(
+    cfg: FrameBench,
+    regions: [Region; 3],
+    camera: &Camera,
+    timeline: &Timeline<N>,
+) -> BoardOutcome {
+    let mut out = BoardOutcome::default();
+    let [strips_region, exact_region, strips_stream_region] = regions;
+    let made = smoothed_frames(cfg, camera, timeline, |k, warp| {
+        let Ok(table) = measure(strips_region, || {
+            StripTable::<BOARD_STRIPS>::build(black_box(&warp))
+        }) else {
+            out.errors += 1;
+            return;
+        };
+        let mut bytes = 0usize;
+        let mut count = |b: &[u8]| {
+            bytes += black_box(b).len();
+            Ok::<(), ()>(())
+        };
+        let exact = measure(exact_region, || {
+            stream_gwmt(
+                MeshSource::<_, BOARD_STRIPS>::Exact(black_box(warp)),
+                k,
+                BOARD_CELL,
+                &mut count,
+            )
+        });
+        let from_strips: MeshSource<'_, Timeline<N>, BOARD_STRIPS> = MeshSource::Strips {
+            camera,
+            t_frame: warp.t_frame,
+            table: &table,
+        };
+        let strips = measure(strips_stream_region, || {
+            stream_gwmt(black_box(from_strips), k, BOARD_CELL, &mut count)
+        });
+        match (exact, strips) {
+            (Ok(e), Ok(s)) => {
+                out.exact_crcs += e as u64;
+                out.strips_crcs += s as u64;
+            }
+            _ => out.errors += 1,
+        }
+        out.table_bytes = bytes / 2;
+    });
+    out.errors += u32::from(!made);
+    out
+}
+
 /// Fills `tl` with 100 orientations at 2 kHz from 0.09 s of a rotation at `rate` rad/s
 /// about (1, −0.7, 0.4)/‖·‖ (as the host warp bench).
 pub fn fill_timeline<const N: usize>(tl: &mut Timeline<N>, rate: f64) {
@@ -505,7 +608,7 @@ pub fn run_frames<const N: usize>(
     let stride = grid.cols as usize;
     let sum = |v: &[Vertex]| mesh_checksum(grid, v);
     for k in 0..cfg.frames {
-        let t_frame = Instant::from_micros(100_000 + 3_000 * k as i64);
+        let t_frame = frame_instant(k);
         // Parts one by one.
         let qv = measure(SMOOTHER, || {
             black_box(&mut bell).update(camera, black_box(t_frame), timeline)
@@ -559,6 +662,34 @@ pub fn run_frames<const N: usize>(
     out
 }
 
+/// The first-row instant of bench frame `k`: 3 ms apart from 0.1 s, inside the frame
+/// bench's timelines.
+fn frame_instant(k: u32) -> Instant {
+    Instant::from_micros(100_000 + 3_000 * k as i64)
+}
+
+/// Calls `f(k, warp)` for the `cfg.frames` frames on `timeline`, each warp with the
+/// virtual orientation of the bench's smoother (not measured) for `camera`; `false` when
+/// the smoother cannot be made.
+fn smoothed_frames<const N: usize>(
+    cfg: FrameBench,
+    camera: &Camera,
+    timeline: &Timeline<N>,
+    mut f: impl FnMut(u32, FrameWarp<'_, Timeline<N>>),
+) -> bool {
+    let Ok(mut bell) = Bell::new(camera, &bench_smoother_params()) else {
+        return false;
+    };
+    for k in 0..cfg.frames {
+        let t_frame = frame_instant(k);
+        let qv = bell
+            .update(camera, t_frame, timeline)
+            .map_or(Quat::IDENTITY, |o| o.orientation);
+        f(k, FrameWarp::new(camera, t_frame, qv, timeline));
+    }
+    true
+}
+
 /// The [`MODERATE`] regions: per frame the smoother (not measured), then the knots,
 /// 32 strips on them and the sparse 16-px mesh on a `timeline` of the moderate motion;
 /// the sums of the strips and the mesh into a [`FrameOutcome`] (`strips_sum`,
@@ -571,25 +702,17 @@ pub fn run_moderate_frames<const N: usize>(
     scratch: &mut [[i32; 2]],
 ) -> FrameOutcome {
     let mut out = FrameOutcome::default();
-    let (Ok(grid), Ok(mut bell)) = (
-        MeshGrid::covering(camera, 16),
-        Bell::new(camera, &bench_smoother_params()),
-    ) else {
+    let Ok(grid) = MeshGrid::covering(camera, 16) else {
         out.errors += 1;
         return out;
     };
     let [knots_region, strips_region, mesh_region] = MODERATE;
-    for k in 0..cfg.frames {
-        let t_frame = Instant::from_micros(100_000 + 3_000 * k as i64);
-        let qv = bell
-            .update(camera, t_frame, timeline)
-            .map_or(Quat::IDENTITY, |o| o.orientation);
-        let warp = FrameWarp::new(camera, t_frame, qv, timeline);
-        let Some(knots) = knots_and_strips([knots_region, strips_region], &warp, &mut out) else {
-            continue;
-        };
-        sparse_mesh(mesh_region, &knots, grid, vertices, scratch, &mut out);
-    }
+    let made = smoothed_frames(cfg, camera, timeline, |_, warp| {
+        if let Some(knots) = knots_and_strips([knots_region, strips_region], &warp, &mut out) {
+            sparse_mesh(mesh_region, &knots, grid, vertices, scratch, &mut out);
+        }
+    });
+    out.errors += u32::from(!made);
     out
 }
 

@@ -14,7 +14,6 @@
 //! flight delays a VSYNC or the fallback by one chunk's transmission at most, never by
 //! the whole table.
 
-use gyrowarp_core::camera::Camera;
 use gyrowarp_core::fusion::OrientationFilter;
 use gyrowarp_core::pipeline::{stream_gwmt, ImuInput, Stabilizer, StreamError, WarpSource};
 use heapless::spsc::{Consumer, Producer};
@@ -52,29 +51,27 @@ pub struct Sent {
 }
 
 /// The loop's state: the consumer of the IMU queue (its producer is the IMU handler's,
-/// [`ImuIrq`](crate::imu_irq::ImuIrq)), the VSYNC queue and the table grid.
+/// [`ImuIrq`](crate::imu_irq::ImuIrq)), the VSYNC queue and the table grid's cell.
 pub struct FrameLoop<'q> {
     imu_rx: Consumer<'q, ImuInput>,
     vsync_tx: Producer<'q, u32>,
     vsync_rx: Consumer<'q, u32>,
-    camera: Camera,
     cell: u16,
 }
 
 impl<'q> FrameLoop<'q> {
     /// A loop over the IMU queue's consumer and the split VSYNC queue, sending tables of
-    /// `cell`-px cells for `camera`.
+    /// `cell`-px cells over the Stabilizer's camera: a fresh frame's exact vertices, a
+    /// fallback's strips ([`FrameOutput::mesh`](gyrowarp_core::pipeline::FrameOutput::mesh)).
     pub fn new(
         imu_rx: Consumer<'q, ImuInput>,
         (vsync_tx, vsync_rx): (Producer<'q, u32>, Consumer<'q, u32>),
-        camera: Camera,
         cell: u16,
     ) -> Self {
         Self {
             imu_rx,
             vsync_tx,
             vsync_rx,
-            camera,
             cell,
         }
     }
@@ -89,17 +86,10 @@ impl<'q> FrameLoop<'q> {
         stabilizer.drain(&mut self.imu_rx, &mut self.vsync_rx);
         let frame = stabilizer.service(hw.now_us())?;
         let vsync_tx = &mut self.vsync_tx;
-        let result = stream_gwmt(
-            &self.camera,
-            frame.table,
-            frame.frame,
-            frame.t_frame,
-            self.cell,
-            |bytes: &[u8]| {
-                produce(hw, vsync_tx);
-                hw.send(bytes).map_err(|_| ())
-            },
-        );
+        let result = stream_gwmt(frame.mesh(), frame.frame, self.cell, |bytes: &[u8]| {
+            produce(hw, vsync_tx);
+            hw.send(bytes).map_err(|_| ())
+        });
         Some(Sent {
             frame: frame.frame,
             source: frame.source,
@@ -127,7 +117,7 @@ mod tests {
     use super::*;
     use crate::fake_imu::FakeImu;
     use crate::imu_irq::{ImuIrq, POLL_US};
-    use gyrowarp_core::camera::CameraConfig;
+    use gyrowarp_core::camera::{Camera, CameraConfig};
     use gyrowarp_core::imu::{AccelRange, GyroRange};
     use gyrowarp_core::pipeline::{ImuLink, StabilizerConfig};
     use gyrowarp_core::warp::wire::{Packet, Repr};
@@ -223,7 +213,7 @@ mod tests {
         let mut iq: Queue<ImuInput, 64> = Queue::new();
         let mut vq: Queue<u32, 4> = Queue::new();
         let (imu_tx, imu_rx) = iq.split();
-        let mut lp = FrameLoop::new(imu_rx, vq.split(), camera(), 32);
+        let mut lp = FrameLoop::new(imu_rx, vq.split(), 32);
         let cfg = StabilizerConfig {
             gyro_range: GyroRange::Dps250,
             accel_range: AccelRange::G4,

@@ -9,13 +9,13 @@
 //! ```text
 //! IMU[k] ─enqueue→ spsc queue ─┐                      ┌→ orientation (Q30 bits)
 //! VSYNC_US[f] ─enqueue→ queue ─┴→ Stabilizer::drain ──┤
-//!                     Stabilizer::service(timer_us) ──┴→ strip table ─stream_gwmt→ CRC-32
+//!                     Stabilizer::service(timer_us) ──┴→ exact mesh ─stream_gwmt→ CRC-32
 //! ```
 //!
 //! and first the model id ([`model_id()`] of the constants in [`model`]), then for every
-//! finished frame one line: the frame, its VSYNC instant, where its
-//! table came from, the orientation, the CRC-32 of the frame's GWMT mesh table (64-px
-//! cells, streamed, never held whole) and of its strip rotations; every
+//! finished frame one line: the frame, its VSYNC instant, where its table came from, the
+//! orientation, the CRC-32 of the frame's GWMT mesh table (64-px cells, exact vertices
+//! for a fresh frame, streamed, never held whole) and of its strip rotations; every
 //! [`FULL_EVERY`]-th frame also every strip and mesh row [`MESH_ROW`] in full. Only
 //! integers from the fixed-point state are printed, so the text is identical on every
 //! target and on the host: .ci/run compares QEMU's output with [`replay_text`] run here.
@@ -192,7 +192,7 @@ pub fn replay_text<W: fmt::Write>(out: &mut W) -> Result<bool, fmt::Error> {
 fn write_frame<W: fmt::Write>(
     out: &mut W,
     cam: &Camera,
-    f: &FrameOutput<'_, STRIPS>,
+    f: &FrameOutput<'_, TIMELINE, STRIPS>,
     q: [i32; 4],
 ) -> fmt::Result {
     // Keep the bytes of mesh row MESH_ROW as they stream past (the rest only feeds the
@@ -201,7 +201,7 @@ fn write_frame<W: fmt::Write>(
     let row_start = gyrowarp_core::warp::wire::HEADER_LEN + MESH_ROW * cols * 8;
     let mut row = [0u8; MAX_COLS * 8];
     let mut at = 0usize;
-    let gwmt = stream_gwmt(cam, f.table, f.frame, f.t_frame, MESH_CELL, |b: &[u8]| {
+    let gwmt = stream_gwmt(f.mesh(), f.frame, MESH_CELL, |b: &[u8]| {
         for (k, &byte) in b.iter().enumerate() {
             let i = (at + k).wrapping_sub(row_start);
             if i < cols * 8 {

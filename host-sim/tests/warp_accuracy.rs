@@ -525,3 +525,76 @@ fn bottom_to_top_readout_mirrors_the_row_times() {
     let b = f.exact().source(960.0, 100.0).unwrap();
     assert!((a.src[1] - b.src[1]).abs() > 10.0, "{a:?} {b:?}");
 }
+
+/// The GWMT table as the board streams it (`stream_gwmt`, 64-px cells, 16 strips),
+/// parsed back: a fresh frame's exact vertices against the f64 reference's exact mapping
+/// at the vertices (what the warper then interpolates), and the strips' vertices, which
+/// the board sent before and still sends for a fallback frame.
+#[test]
+fn the_boards_streamed_table_holds_the_exact_vertices() {
+    use gyrowarp_core::pipeline::{stream_gwmt, MeshSource};
+    use gyrowarp_core::warp::wire::{Packet, Repr};
+    let streamed = |mesh: MeshSource<'_, Timeline<128>, 16>| {
+        let mut bytes = Vec::new();
+        stream_gwmt(mesh, 0, 64, |b: &[u8]| {
+            bytes.extend_from_slice(b);
+            Ok::<(), ()>(())
+        })
+        .unwrap();
+        let p = Packet::new_checked(&bytes[..]).unwrap();
+        let r = Repr::parse(&p).unwrap();
+        (0..r.grid.len())
+            .map(|k| p.vertex(k).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let px = |v: [i32; 2]| v.map(|c| c as f64 / 65536.0);
+    for case in cases() {
+        let f = frame(&case, 0.1);
+        let warp = FrameWarp::new(
+            &f.cam,
+            Instant::from_secs_f64(f.t0),
+            core_quat(&f.qv),
+            &f.core_tl,
+        );
+        let strips = StripTable::<16>::build(&warp).unwrap();
+        let exact_table = streamed(MeshSource::Exact(warp));
+        let strip_table = streamed(MeshSource::Strips {
+            camera: &f.cam,
+            t_frame: warp.t_frame,
+            table: &strips,
+        });
+        let g = Grid {
+            cols: W.div_ceil(64) as usize + 1,
+            rows: H.div_ceil(64) as usize + 1,
+            cell: 64,
+        };
+        let reference = analysis::exact_mesh(&f.exact(), &g).unwrap();
+        assert_eq!(reference.len(), exact_table.len());
+        let (mut exact_max, mut strips_max, mut valid) = (0.0f64, 0.0f64, 0);
+        for ((e, s), r) in exact_table.iter().zip(&strip_table).zip(&reference) {
+            // Vertices the reference puts on the sensor (the lens case: strips have no
+            // lens model, so only the exact table is compared there).
+            if !r.valid {
+                continue;
+            }
+            assert!(
+                e.1,
+                "{}: an exact vertex on the sensor is marked invalid",
+                case.name
+            );
+            valid += 1;
+            let d = |v: [f64; 2]| (v[0] - r.src[0]).hypot(v[1] - r.src[1]);
+            exact_max = exact_max.max(d(px(e.0)));
+            strips_max = strips_max.max(d(px(s.0)));
+        }
+        println!(
+            "{:<32} board table, 64-px cells: exact vertices max {exact_max:.5} px, strip vertices max {strips_max:.3} px ({valid} on the sensor)",
+            case.name
+        );
+        assert!(valid > g.cols * g.rows / 2, "{}: {valid}", case.name);
+        assert!(exact_max < 1.0 / 256.0, "{}: {exact_max}", case.name);
+        if case.distortion == [0.0; 2] {
+            assert!(strips_max > 1.0, "{}: {strips_max}", case.name);
+        }
+    }
+}

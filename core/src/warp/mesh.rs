@@ -431,8 +431,27 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
     stride: usize,
 ) -> Result<MeshStats, WarpError> {
     check_capacity(grid, out.len(), stride)?;
-    let cam = warp.camera;
     let mut stats = MeshStats::default();
+    exact_vertices(warp, grid, |i, j, v, iterations| {
+        stats.record(v.status, iterations);
+        if let Some(slot) = out.get_mut(j * stride + i) {
+            *slot = v;
+        }
+        Ok::<(), WarpError>(())
+    })?;
+    Ok(stats)
+}
+
+/// [`MeshFit::Exact`]'s vertices of `grid`, row-major, each handed to `f(i, j, vertex,
+/// orientation lookups)` as soon as it is solved: what [`build_strided`] writes into a
+/// table and [`stream_gwmt`](crate::pipeline::stream_gwmt) sends without one. The first
+/// error, the solve's or `f`'s, ends the walk.
+pub(crate) fn exact_vertices<O: OrientationSource + ?Sized, E: From<WarpError>>(
+    warp: &FrameWarp<'_, O>,
+    grid: MeshGrid,
+    mut f: impl FnMut(usize, usize, Vertex, u8) -> Result<(), E>,
+) -> Result<(), E> {
+    let cam = warp.camera;
     let cell = (grid.cell as i32) << PX_FRAC;
     // The first vertex of a row starts one cell below the source row of the row above's
     // (with that vertex's slope c = g′); along the row each vertex starts at the source
@@ -457,17 +476,15 @@ pub(crate) fn build_strided<O: OrientationSource + ?Sized>(
                 (row_start, row_slope) = (p.src[1], c);
             }
             let status = VertexStatus::classify(cam, p.src, p.converged, p.in_range);
-            stats.record(status, p.iterations);
-            if let Some(v) = out.get_mut(j as usize * stride + i as usize) {
-                *v = Vertex {
-                    x: p.src[0],
-                    y: p.src[1],
-                    status,
-                };
-            }
+            let v = Vertex {
+                x: p.src[0],
+                y: p.src[1],
+                status,
+            };
+            f(i as usize, j as usize, v, p.iterations)?;
         }
     }
-    Ok(stats)
+    Ok(())
 }
 
 /// A mesh table with room for `GX` × `GY` vertices (the capacity is in the type; a

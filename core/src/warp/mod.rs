@@ -51,6 +51,7 @@ mod test_support;
 pub mod wire;
 
 pub use knots::{KnotPoint, Knots, DEFAULT_KNOTS};
+pub(crate) use mesh::exact_vertices;
 pub use mesh::{MeshFit, MeshGrid, MeshStats, MeshTable, Vertex, VertexStatus};
 pub use solve::{FrameWarp, SolvedPoint};
 pub use strips::{Homography, Strip, StripTable};

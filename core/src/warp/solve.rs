@@ -50,8 +50,9 @@ pub struct SolvedPoint {
 }
 
 /// One frame's warp problem: camera, frame instant, virtual orientation, physical
-/// orientations.
-#[derive(Debug, Clone, Copy)]
+/// orientations. `O` may be unsized (`dyn OrientationSource`), so `Clone`, `Copy` and
+/// `Debug` are written out: they need nothing of `O` (a warp holds only references and
+/// values).
 pub struct FrameWarp<'a, O: ?Sized> {
     /// The camera.
     pub camera: &'a Camera,
@@ -61,6 +62,24 @@ pub struct FrameWarp<'a, O: ?Sized> {
     pub virtual_orientation: Quat,
     /// The physical orientations.
     pub source: &'a O,
+}
+
+impl<O: ?Sized> Clone for FrameWarp<'_, O> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<O: ?Sized> Copy for FrameWarp<'_, O> {}
+
+impl<O: ?Sized> core::fmt::Debug for FrameWarp<'_, O> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("FrameWarp")
+            .field("camera", self.camera)
+            .field("t_frame", &self.t_frame)
+            .field("virtual_orientation", &self.virtual_orientation)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<'a, O: OrientationSource + ?Sized> FrameWarp<'a, O> {

@@ -189,6 +189,22 @@ fn run(out: &mut impl Write) -> core::fmt::Result {
                 "check frames_1rad {} strips_sum {} sparse_sum {} errors {}",
                 fcfg.frames, m.strips_sum, m.sparse_sum, m.errors
             )?;
+            match bench::board_camera() {
+                Ok(board) => {
+                    for (regions, timeline, name) in [
+                        (bench::BOARD[0], &tl, "board"),
+                        (bench::BOARD[1], &slow, "board_1rad"),
+                    ] {
+                        let b = bench::run_board_frames(fcfg, regions, &board, timeline);
+                        writeln!(
+                            out,
+                            "check {name} {} exact_crcs {} strips_crcs {} bytes {} errors {}",
+                            fcfg.frames, b.exact_crcs, b.strips_crcs, b.table_bytes, b.errors
+                        )?;
+                    }
+                }
+                Err(_) => writeln!(out, "check board camera error")?,
+            }
         }
         Err(_) => writeln!(out, "check frames camera error")?,
     }

@@ -197,8 +197,6 @@ fn main() -> ! {
         frame_period_us: board::model::FRAME_PERIOD_US,
         ..StabilizerConfig::default()
     };
-    // The Stabilizer keeps its copy; this one describes the tables' grid.
-    let out_camera = camera;
     // Mahony with the rest-bias estimator, as its own type: only its code is linked
     // (the run-time choice AnyFilter would link all four filters).
     let params = FusionParams {
@@ -218,7 +216,7 @@ fn main() -> ! {
     };
     let (imu_tx, imu_rx) = imu_queue.split();
     let mut vsync_queue: Queue<u32, 4> = Queue::new();
-    let mut lp = FrameLoop::new(imu_rx, vsync_queue.split(), out_camera, MESH_CELL);
+    let mut lp = FrameLoop::new(imu_rx, vsync_queue.split(), MESH_CELL);
     let shared = Shared {
         tim2,
         int1,
