@@ -598,3 +598,88 @@ fn the_boards_streamed_table_holds_the_exact_vertices() {
         }
     }
 }
+
+/// What the warper makes of the board's table (its camera: 640 × 480, f = 500 px, 10 ms
+/// readout; the view turned 0.03 rad): the bilinear error of exact vertices against the
+/// exact mapping at every 4th pixel, by cell size and rate of an oblique turn, and with
+/// balanced vertices for comparison (the numbers of docs/warp-accuracy.md § The board's
+/// table). The board sends exact vertices of 64-px cells.
+#[test]
+fn the_boards_cell_size_against_the_exact_mapping() {
+    let (w, h, f, readout) = (640u32, 480u32, 500.0, 0.010);
+    let ref_cam = RefCamera {
+        width: w,
+        height: h,
+        fx: f,
+        fy: f,
+        cx: 319.5,
+        cy: 239.5,
+        readout_time: readout,
+        readout: Readout::TopToBottom,
+        k1: 0.0,
+        k2: 0.0,
+    };
+    let map = RefTimeMap::default();
+    let mut worst = Vec::new();
+    for rate in [0.3, 1.0, 3.0, 10.0] {
+        let axis = Vector3::new(0.6, -0.7, 0.4).normalize();
+        let motion = move |t: f64| UnitQuaternion::from_scaled_axis(axis * rate * (t - 0.105));
+        let entries = (0..200)
+            .map(|k| {
+                let t = 0.09 + k as f64 * SAMPLE_DT;
+                (t, motion(t))
+            })
+            .collect();
+        let timeline = ReferenceTimeline::from_entries(entries).unwrap();
+        let exact = ExactWarp {
+            camera: &ref_cam,
+            t_frame: 0.1,
+            virtual_orientation: motion(0.105)
+                * UnitQuaternion::from_scaled_axis(Vector3::new(0.01, -0.025, 0.015)),
+            orientation: |t| timeline.orientation_at_camera_time(t, &map),
+        };
+        let mut line = format!("board camera, {rate:>4} rad/s:");
+        for cell in [64usize, 32, 16] {
+            let g = Grid {
+                cols: (w as usize).div_ceil(cell) + 1,
+                rows: (h as usize).div_ceil(cell) + 1,
+                cell,
+            };
+            let mesh = analysis::exact_mesh(&exact, &g).unwrap();
+            let vertices: Vec<[f64; 2]> = mesh.iter().map(|p| p.src).collect();
+            let balanced = analysis::balanced_mesh(&exact, &g, &mesh).unwrap();
+            let (mut e, mut b) = (ErrorStats::default(), ErrorStats::default());
+            for p in analysis::sample_pixels(&ref_cam, 4, 1) {
+                let x = exact.source(p[0], p[1]).unwrap();
+                if !x.valid {
+                    continue;
+                }
+                if let Some(s) = analysis::bilinear(&g, &vertices, &|_| true, p[0], p[1]) {
+                    e.add_points(s, x.src, p);
+                }
+                if let Some(s) = analysis::bilinear(&g, &balanced, &|_| true, p[0], p[1]) {
+                    b.add_points(s, x.src, p);
+                }
+            }
+            line += &format!("  {cell} px: exact {:.3} balanced {:.3}", e.max, b.max);
+            worst.push((rate, cell, e.max, b.max));
+        }
+        println!("{line}");
+    }
+    // The curvature error falls with the square of the cell (4× per halving, within
+    // 25 %), balancing halves it, and 64-px cells stay within 0.07 px (about the DW100's
+    // 1/16 px) only at hover rates.
+    for pair in worst.windows(2).filter(|p| p[0].0 == p[1].0) {
+        let ratio = pair[0].2 / pair[1].2;
+        assert!((3.0..5.0).contains(&ratio), "{pair:?}: {ratio}");
+    }
+    for &(rate, cell, e, b) in &worst {
+        assert!(
+            (0.4..0.6).contains(&(b / e)),
+            "{rate} rad/s, {cell} px: {b} / {e}"
+        );
+        if cell == 64 {
+            assert!((rate <= 0.3) == (e < 0.07), "{rate} rad/s: {e}");
+        }
+    }
+}
