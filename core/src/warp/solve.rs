@@ -50,9 +50,10 @@ pub struct SolvedPoint {
 }
 
 /// One frame's warp problem: camera, frame instant, virtual orientation, physical
-/// orientations. `O` may be unsized (`dyn OrientationSource`), so `Clone`, `Copy` and
-/// `Debug` are written out: they need nothing of `O` (a warp holds only references and
-/// values).
+/// orientations. `Clone`, `Copy` and `Debug` are written out, as they need nothing of
+/// `O` (a warp holds a reference to it): a warp over a [`Timeline`](crate::timeline::Timeline),
+/// which is neither `Copy` nor small, or over a `dyn OrientationSource` is `Copy` too
+/// (the [`Stabilizer`](crate::pipeline::Stabilizer)'s frames hand one out).
 pub struct FrameWarp<'a, O: ?Sized> {
     /// The camera.
     pub camera: &'a Camera,
