@@ -312,8 +312,6 @@ pub struct Stabilizer<const T: usize, const S: usize, F = AnyFilter> {
     table: StripTable<S>,
     /// Frame number of the table in `table` when it is good.
     good_frame: Option<u32>,
-    /// The virtual orientation `table` was built for (a fresh frame's exact mesh).
-    table_virtual: Quat,
     identity: StripTable<S>,
     done: Option<(u32, Instant, WarpSource)>,
     faults: Faults,
@@ -375,7 +373,6 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
             virtual_camera,
             table: identity.clone(),
             good_frame: None,
-            table_virtual: Quat::IDENTITY,
             identity,
             done: None,
             faults: Faults::default(),
@@ -583,13 +580,11 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     fn build(&mut self, p: Pending) {
         let built = self.virtual_orientation_for(p).and_then(|qv| {
             StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
-                .map(|table| (table, qv))
                 .map_err(BuildError::Warp)
         });
         match built {
-            Ok((table, qv)) => {
+            Ok(table) => {
                 self.table = table;
-                self.table_virtual = qv;
                 self.good_frame = Some(p.frame);
                 self.done = Some((p.frame, p.t, WarpSource::Fresh));
             }
@@ -628,10 +623,13 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
             WarpSource::Fresh | WarpSource::LastGood => &self.table,
             WarpSource::Identity => &self.identity,
         };
-        // Right after its build the timeline still covers a fresh frame's lookups (it is
-        // pushed to only by `drain`, which the borrow of the output keeps out).
-        let warp = (source == WarpSource::Fresh)
-            .then(|| FrameWarp::new(&self.camera, t_frame, self.table_virtual, &self.timeline));
+        // A fresh frame's virtual orientation is the virtual camera's (it stepped for this
+        // frame), and right after the build the timeline still covers the frame's lookups
+        // (it is pushed to only by `drain`, which the borrow of the output keeps out).
+        let warp = self
+            .virtual_orientation()
+            .filter(|_| source == WarpSource::Fresh)
+            .map(|qv| FrameWarp::new(&self.camera, t_frame, qv, &self.timeline));
         Some(FrameOutput {
             frame,
             t_frame,
