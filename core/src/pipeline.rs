@@ -185,7 +185,8 @@ pub struct Faults {
     pub missing_vsync: u32,
     /// Frames superseded by the next VSYNC before their table could be built.
     pub superseded_frames: u32,
-    /// Strip builds that failed.
+    /// Frames whose warp could not be built: the strips failed, or the timeline did not
+    /// hold the frame's first lookups.
     pub warp_errors: u32,
     /// Frames the virtual camera could not step (it held its orientation).
     pub smoother_errors: u32,
@@ -507,6 +508,9 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
 
     /// Main-loop step at timer reading `now_us`: builds the waiting frame's table when
     /// the timeline covers it, or answers it with the fallback when the IMU has stalled.
+    /// A frame whose first lookups are older than the timeline's oldest entry (the IMU
+    /// began after them, or they left the ring) gets the fallback too, counted as a warp
+    /// error.
     /// Returns the frame finished by this call, if any.
     pub fn service(&mut self, now_us: u32) -> Option<FrameOutput<'_, T, S>> {
         let p = self.pending?;
@@ -578,10 +582,19 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     }
 
     fn build(&mut self, p: Pending) {
-        let built = self.virtual_orientation_for(p).and_then(|qv| {
-            StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
-                .map_err(BuildError::Warp)
-        });
+        // `service` built the frame once the timeline reached the end of its lookup span;
+        // its start must still be held too. It is not when the IMU began (or came back
+        // after a gap) after the frame's first lookups: then rows inside the frame may be
+        // covered, so the strips would build, but not the mesh margin's rows, and the
+        // exact mesh of a fresh frame would fail half streamed. Such a frame gets the
+        // fallback, before the virtual camera steps.
+        let built = self
+            .lookups_held(p)
+            .and_then(|()| self.virtual_orientation_for(p))
+            .and_then(|qv| {
+                StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
+                    .map_err(BuildError::Warp)
+            });
         match built {
             Ok(table) => {
                 self.table = table;
@@ -598,6 +611,21 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
                 warn!("frame {}: virtual camera held: {}", p.frame, e);
                 self.fallback(p);
             }
+        }
+    }
+
+    /// Whether the timeline holds the oldest instant frame `p`'s warp looks up
+    /// ([`Camera::lookup_span`]).
+    fn lookups_held(&self, p: Pending) -> Result<(), BuildError> {
+        let (start, _) = self.camera.lookup_span(p.t);
+        match self.timeline.span() {
+            Some((oldest, _)) if oldest <= self.timeline.time_map().imu_time(start) => Ok(()),
+            Some(_) => Err(BuildError::Warp(WarpError::Orientation(
+                TimelineError::TooOld,
+            ))),
+            None => Err(BuildError::Warp(WarpError::Orientation(
+                TimelineError::Empty,
+            ))),
         }
     }
 
@@ -798,6 +826,47 @@ mod tests {
             }
         }
         assert_eq!(s.faults().imu_stalls, 1);
+    }
+
+    /// The IMU's first sample comes 0.5 ms before the first VSYNC of a camera read bottom
+    /// to top: the frame's rows are covered (its strips build), but the 64-px mesh's last
+    /// vertex row, y = 512 (32 rows below the image), is read 0.69 ms before row 479 and
+    /// is not. The frame gets the fallback — a fresh table would fail half streamed — and
+    /// the next frame is fresh and streams whole.
+    #[test]
+    fn a_frame_whose_lookups_began_before_the_imu_gets_the_fallback() {
+        let mut c = CameraConfig::pinhole(640, 480, 500.0, 500.0, 319.5, 239.5);
+        c.readout_time = 0.01;
+        c.direction = crate::camera::ReadoutDirection::BottomToTop;
+        let cfg = StabilizerConfig {
+            gyro_range: GyroRange::Dps250,
+            accel_range: AccelRange::G4,
+            frame_period_us: FRAME_US,
+            ..StabilizerConfig::default()
+        };
+        let mut s: Stabilizer<128, 8> = Stabilizer::new(cfg, Camera::new(&c).unwrap()).unwrap();
+        let t_v = 1_000_000;
+        let mut outputs = std::vec::Vec::new();
+        for k in 0..80u32 {
+            let t = t_v - 500 + k * PERIOD_US;
+            s.push_imu(ImuInput::Sample(reading(t)));
+            if k == 1 || k == 35 {
+                s.frame_start(t_v + (k / 34) * FRAME_US);
+            }
+            if let Some(f) = s.service(t) {
+                let streamed = stream_gwmt(f.mesh(), f.frame, 64, |_: &[u8]| Ok::<(), ()>(()));
+                outputs.push((f.frame, f.source, streamed.is_ok()));
+            }
+        }
+        assert_eq!(
+            outputs,
+            [
+                (0, WarpSource::Identity, true),
+                (1, WarpSource::Fresh, true)
+            ]
+        );
+        assert_eq!(s.faults().warp_errors, 1);
+        assert_eq!(s.faults().fallbacks, 1);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! Measured (docs/ALGORITHMS.md § Smoother has the table) on the camera's motion (the
 //! strapdown of the bias-corrected gyro, what the warp takes; `fusion::CameraMotion`):
 //! bell at zero lookahead reduces the jitter above 1 Hz by 20.2 dB on hover and −1.0 dB
-//! on fpv, the offline Gaussian by 35.1 and −0.5 dB, the low-pass by 16.6 and 0.8 dB, all
+//! on fpv, the offline Gaussian by 35.0 and −0.5 dB, the low-pass by 16.3 and 0.8 dB, all
 //! with 0 crop violations; a lookahead of 3 frames reaches 20.8 and −0.2 dB, 8 frames
 //! 21.5 and 0.9 dB. The issue's 20 dB at zero lookahead is met on hover (seed 0; not on
 //! every seed: `hover_on_other_seeds`) and not on fpv: see `issue_target_20_db_on_fpv`
@@ -123,7 +123,7 @@ fn bell_removes_the_vibration_and_never_leaves_the_frame() {
 /// The issue's target on fpv: not met by any smoother (manoeuvres above 1 Hz,
 /// `fpv_manoeuvres_leave_no_room_for_20_db`). On hover seed 0 it is met (20.2 dB,
 /// asserted in `bell_removes_the_vibration_and_never_leaves_the_frame`); on hover seeds
-/// 1–3 bell reads 14.3, 25.5 and 12.6 dB (`hover_on_other_seeds`).
+/// 1–3 bell reads 14.2, 25.5 and 12.6 dB (`hover_on_other_seeds`).
 #[test]
 #[ignore]
 fn issue_target_20_db_on_fpv() {

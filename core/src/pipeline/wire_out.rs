@@ -50,8 +50,9 @@ pub enum StreamError<E> {
     Sink(E),
     /// An exact vertex could not be solved: its orientation lookup failed (the bytes
     /// before it were sent). A [`Stabilizer`](super::Stabilizer)'s fresh frame cannot
-    /// meet it while its timeline is not pushed to: the frame was built from the same
-    /// lookups' span.
+    /// meet it while its timeline is not pushed to: a frame is fresh only if the timeline
+    /// held both ends of its lookup span
+    /// ([`Camera::lookup_span`](crate::camera::Camera::lookup_span)) when it was built.
     Warp(WarpError),
 }
 

@@ -16,8 +16,23 @@
 //! mesh. A rotation, the rolling-shutter row map and a monotonic lens are continuous and
 //! one-to-one, so the image of the rectangle is the region enclosed by the image of its
 //! boundary: when every boundary sample is inside the (convex) frame, so is the crop, up
-//! to the curvature of the mapped edges between samples (well below the guard distance
-//! at the default density; the host test measures it).
+//! to the curvature of the mapped edges between samples.
+//!
+//! That curvature is bounded from the samples themselves. A lens's distortion bends the
+//! image of a straight edge, and so does the rolling shutter's row map under a turn; on a
+//! wide-angle lens the bulge between two samples of the top edge reaches pixels (1.3 px
+//! measured at 96° across with k₁ = −0.23 and 9 columns, host test `crop_guarantee`),
+//! far beyond the guard. Through three consecutive samples s_{j−1}, s_j, s_{j+1} of one
+//! edge (source px, evenly spaced along the output edge) a parabola has the second
+//! difference Δ²s_j = s_{j+1} − 2 s_j + s_{j−1}, and between two of its nodes it leaves
+//! their chord by at most |Δ²s_j| / 8 (at the middle of the interval). So each sample's
+//! signed distance beyond the guarded frame is raised, for the test, by
+//! κ_j = max(|Δ²x_j|, |Δ²y_j|) / 8 of every triple it belongs to: the crop fits when
+//! max(w_{j−1}, w_j, w_{j+1}) + κ_j ≤ 0 for every triple, as well as w ≤ 0 for every
+//! sample. Exact for curves that are quadratic between samples; the guard keeps the
+//! headroom for the rest. The top and bottom edges run from corner to corner (the side
+//! edges' first and last samples) through their inner points. On a straight edge
+//! κ ≈ 0 (rounding) and the test is the plain one.
 //!
 //! Sample order: the left edge top to bottom (rows), the right edge top to bottom, then
 //! the inner points of the top edge and of the bottom edge, left to right. Along each
@@ -291,6 +306,7 @@ impl Crop {
         // The shifts of the last two samples on this edge from the last test.
         let mut shift: (Option<i64>, Option<i64>) = (None, None);
         let mut slope = 0i32;
+        let mut curvature = Curvature::new(self.rows, self.columns);
         for i in 0..self.samples() {
             let Some(([x, y], new_edge)) = self.sample(i) else {
                 break;
@@ -328,7 +344,7 @@ impl Crop {
             e.overshoot = e.overshoot.max(j.overshoot);
             // Positive exactly when the sample is out of range, did not converge or lies
             // outside the guarded frame.
-            let w = distance(&s, &j);
+            let w = curvature.bound(i, new_edge, [s.src[0], s.src[1], distance(&s, &j)]);
             e.worst = e.worst.max(w);
             if w > 0 {
                 e.fits = false;
@@ -350,6 +366,82 @@ impl Crop {
             .protrusion_of(beyond[0], 0)
             .max(self.regions.protrusion_of(beyond[1], 1));
         Ok(e)
+    }
+}
+
+/// The curvature bound along the boundary walk (module docs): one per walk, fed every
+/// sample in order. Not generic, so the walk's instances share it. A sample is
+/// [x, y, w]: its source pixel (Px raw) and its signed distance beyond the guarded frame.
+#[derive(Debug, Clone, Copy, Default)]
+struct Curvature {
+    rows: u16,
+    columns: u16,
+    /// The edge's last two samples, oldest first, and how many the edge has had.
+    window: [[i32; 3]; 2],
+    seen: u16,
+    /// The side edges' ends, which close the top and bottom edges: top left, bottom
+    /// left, top right, bottom right.
+    corners: [[i32; 3]; 4],
+}
+
+impl Curvature {
+    fn new(rows: u16, columns: u16) -> Self {
+        Self {
+            rows,
+            columns,
+            ..Self::default()
+        }
+    }
+
+    /// Sample `i` (starting an edge: `new_edge`): the largest of its own distance and
+    /// the bounds of the triples it completes — its own and, after the last inner point
+    /// of the top or bottom edge, the one the edge's right corner completes.
+    fn bound(&mut self, i: u16, new_edge: bool, sample: [i32; 3]) -> i32 {
+        let (r, inner) = (self.rows, self.columns - 2);
+        if new_edge {
+            self.seen = 0;
+            // The top and bottom edges start at their left corner.
+            if i == 2 * r {
+                self.push(self.corners[0]);
+            } else if i == 2 * r + inner {
+                self.push(self.corners[1]);
+            }
+        }
+        let corner = match i {
+            0 => 0,
+            _ if i == r - 1 => 1,
+            _ if i == r => 2,
+            _ if i == 2 * r - 1 => 3,
+            _ => 4,
+        };
+        if let Some(c) = self.corners.get_mut(corner) {
+            *c = sample;
+        }
+        let mut w = sample[2].max(self.push(sample));
+        if inner > 0 && i == 2 * r + inner - 1 {
+            w = w.max(self.push(self.corners[2]));
+        } else if inner > 0 && i == 2 * r + 2 * inner - 1 {
+            w = w.max(self.push(self.corners[3]));
+        }
+        w
+    }
+
+    /// Takes the edge's next sample; with two before it, returns the bound of the triple
+    /// they make, max(w_{j−1}, w_j, w_{j+1}) + ⌈max(|Δ²x_j|, |Δ²y_j|) / 8⌉ (Px raw;
+    /// [`i32::MAX`] stays [`i32::MAX`]), else [`i32::MIN`].
+    fn push(&mut self, s: [i32; 3]) -> i32 {
+        let [a, b] = self.window;
+        let bound = if self.seen >= 2 {
+            // |Δ²| < 2^34: no overflow in i64.
+            let d2 = |k: usize| (s[k] as i64 - 2 * b[k] as i64 + a[k] as i64).abs();
+            let kappa = (d2(0).max(d2(1)) + 7) >> 3;
+            sat32(a[2].max(b[2]).max(s[2]) as i64 + kappa)
+        } else {
+            i32::MIN
+        };
+        self.window = [b, s];
+        self.seen = self.seen.saturating_add(1);
+        bound
     }
 }
 
@@ -418,6 +510,38 @@ mod tests {
         );
         assert_eq!(with(|p| p.rows = 1), Some(SmootherError::SampleCount));
         assert_eq!(with(|p| p.columns = 300), Some(SmootherError::SampleCount));
+    }
+
+    /// The curvature bound on a walk of 3 rows and 4 columns (samples: left edge 0–2,
+    /// right edge 3–5, top inner 6–7, bottom inner 8–9). Straight edges keep each sample's
+    /// own distance; the top edge, bulging 16 raw units above its corners' chord through
+    /// its two inner points (Δ²y = 16 at both, κ = 2), fails by 1 at its last inner
+    /// point, whose own distance is −1, and after it closes on the top-right corner.
+    #[test]
+    fn the_curvature_bound_closes_the_top_edge_on_its_corners() {
+        let mut c = Curvature::new(3, 4);
+        let w = -100;
+        let walk: [([i32; 2], i32, bool); 10] = [
+            ([0, 0], w, true),
+            ([0, 50], w, false),
+            ([0, 100], w, false),
+            ([30, 0], w, true),
+            ([30, 50], w, false),
+            ([30, 100], w, false),
+            ([10, -16], w, true),
+            ([20, -16], -1, false),
+            ([10, 100], w, true),
+            ([20, 100], w, false),
+        ];
+        let got: std::vec::Vec<i32> = walk
+            .iter()
+            .enumerate()
+            .map(|(i, &([x, y], d, edge))| c.bound(i as u16, edge, [x, y, d]))
+            .collect();
+        // Sample 6 has only the top-left corner before it; 7 completes (top left, 6, 7)
+        // and, closing the edge, (6, 7, top right): max(−100, −100, −1) + 2 = 1. The side
+        // and bottom edges are straight: their triples add κ = 0.
+        assert_eq!(got, [w, w, w, w, w, w, w, 1, w, w]);
     }
 
     #[test]

@@ -244,6 +244,7 @@ pub fn compute(inp: &Input<'_>) -> Result<(Metrics, Series), TimelineError> {
     cp.rows = 65;
     cp.columns = 17;
     cp.guard = 0.0;
+    cp.curvature = false;
     let crop = RefCrop::new(cam, &cp).map_err(|_| TimelineError::NotANumber)?;
     let (mut violations, mut overshoot, mut infeasible) = (0usize, 0.0f64, 0usize);
     let mut crop_use = Vec::with_capacity(n);

@@ -21,10 +21,15 @@ pub struct RefCropParams {
     pub columns: usize,
     /// Guard, px.
     pub guard: f64,
+    /// Bound the mapped edges' curvature between samples (the core's test): each triple
+    /// of consecutive samples of an edge must fit by κ = max(|Δ²x|, |Δ²y|) / 8 more.
+    /// Off for a plain check of the samples (the metrics').
+    pub curvature: bool,
 }
 
 impl RefCropParams {
-    /// The core's defaults for margin `m`: padding 1/64, 33 rows, 9 columns, guard 1/4 px.
+    /// The core's defaults for margin `m`: padding 1/64, 33 rows, 9 columns, guard 1/4 px,
+    /// the curvature bound.
     pub fn with_margin(margin: f64) -> Self {
         Self {
             margin,
@@ -32,6 +37,7 @@ impl RefCropParams {
             rows: 33,
             columns: 9,
             guard: 0.25,
+            curvature: true,
         }
     }
 }
@@ -124,9 +130,24 @@ impl RefCrop {
             slack: f64::INFINITY,
             ..Default::default()
         };
+        // Each sample's signed distance beyond the guarded frame (∞: not valid), for the
+        // curvature bound.
+        let g = &self.regions;
+        let mut bound = Vec::with_capacity(self.points.len());
         for &[x, y] in &self.points {
             let s = warp.source(x, y)?;
             e.samples += 1;
+            let w = if s.valid && s.src[0].is_finite() && s.src[1].is_finite() {
+                (0..2)
+                    .map(|a| {
+                        (g.frame[2 * a] + g.guard - s.src[a])
+                            .max(s.src[a] - (g.frame[2 * a + 1] - g.guard))
+                    })
+                    .fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                f64::INFINITY
+            };
+            bound.push((s.src, w));
             // `valid`: converged, in front, inside the lens range and on the sensor; a
             // sample that fits the guarded frame is on the sensor, so `fits && valid` is
             // the core's `fits && in_range && converged`.
@@ -151,6 +172,41 @@ impl RefCrop {
                 }
             }
         }
+        if self.params.curvature && bound.len() == self.points.len() && !self.curvature_fits(&bound)
+        {
+            e.fits = false;
+        }
         Ok(e)
+    }
+
+    /// The curvature bound (the core's `smoother::crop` docs): through every three
+    /// consecutive samples of an edge — the side edges top to bottom, the top and bottom
+    /// edges from corner to corner — max(w) + max(|Δ²x|, |Δ²y|) / 8 ≤ 0, with w each
+    /// sample's signed distance beyond the guarded frame.
+    fn curvature_fits(&self, samples: &[([f64; 2], f64)]) -> bool {
+        let (r, c) = (self.params.rows, self.params.columns);
+        let inner = c - 2;
+        let left: Vec<usize> = (0..r).collect();
+        let right: Vec<usize> = (r..2 * r).collect();
+        let top: Vec<usize> = [0]
+            .into_iter()
+            .chain(2 * r..2 * r + inner)
+            .chain([r])
+            .collect();
+        let bottom: Vec<usize> = [r - 1]
+            .into_iter()
+            .chain(2 * r + inner..2 * r + 2 * inner)
+            .chain([2 * r - 1])
+            .collect();
+        [left, right, top, bottom].iter().all(|edge| {
+            edge.windows(3).all(|t| {
+                let [(a, wa), (b, wb), (s, ws)] = [samples[t[0]], samples[t[1]], samples[t[2]]];
+                let kappa = (0..2)
+                    .map(|k| (s[k] - 2.0 * b[k] + a[k]).abs())
+                    .fold(0.0, f64::max)
+                    / 8.0;
+                wa.max(wb).max(ws) + kappa <= 0.0
+            })
+        })
     }
 }
