@@ -192,14 +192,9 @@ fn to_ref(q: Quat) -> UnitQuaternion<f64> {
 }
 
 proptest! {
-    // 64 cases (about 2 s in the test profile), or PROPTEST_CASES; a camera Camera::new
+    // 256 cases (about 6 s in the test profile), or PROPTEST_CASES; a camera Camera::new
     // refuses is rejected.
     #![proptest_config(ProptestConfig {
-        cases: if std::env::var_os("PROPTEST_CASES").is_some() {
-            ProptestConfig::default().cases
-        } else {
-            64
-        },
         max_global_rejects: 1024,
         ..ProptestConfig::default()
     })]

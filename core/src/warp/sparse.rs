@@ -42,8 +42,11 @@
 //! whatever h, so the same estimate 3/64 · |Δ⁴| (≥ both factors) of the five level-L
 //! nodes around a segment holds at every level. A segment whose estimate exceeds
 //! [`TOLERANCE`], or whose five nodes hold one that is not usable (behind the camera,
-//! out of the lens range, not converged) or far from the others, is refined: the
-//! run-time check, never a silently wrong point. The table records the solves as
+//! out of the lens range, not converged) or far from the others, is refined, and so is
+//! every segment of a level whose row has only five nodes (one window, one estimate for
+//! all). The estimate assumes f⁽⁴⁾ does not change sign over the window; where it does
+//! (a lens's row through the principal point) it can pass a cubic that errs, a known
+//! gap (docs/warp-accuracy.md, core test `sparse_mesh_any_motion`). The table records the solves as
 //! `MeshStats::iterations` (band evaluations or lookups; an interpolated point counts
 //! none).
 //!
@@ -56,7 +59,8 @@
 //! errors at either end, at the segment's own pitch, exceeds [`CENTRE_TOLERANCE`] (the
 //! linear fill of a smooth error then errs by |Δ²|/8, of a kink between the nodes by
 //! |Δ²|), or neither end has one (a short row); else its middle is solved. At every 8th
-//! centre ([`CENTRE_STEP`]) a failing segment has its centres solved. The middles of
+//! centre ([`CENTRE_STEP`]) a failing segment, or one with no check at either end (a
+//! row's last, when no coarser segment took it in), has its centres solved. The middles of
 //! each level lie on a walk of their own, so that those of neighbouring failed segments
 //! advance the band forms by one add. Where the walks' pitch is 2 f_x or more (cells
 //! of f/16 and more) the centre rows take fewer levels.
@@ -384,7 +388,18 @@ fn sparse_row(n: usize, y: i32, cell: i32, out: &mut VertexRow<'_>, solver: &mut
                 (cl - 1, MID)
             };
             let so = s - s5;
-            let fit = cubic_differences(&win, pitch);
+            // A level with a single window (five nodes: at most four segments) is always
+            // refined: its one fourth difference, taken at the row's middle node, stands
+            // for every segment there, and where the mapping's fourth derivative changes
+            // sign along the row (a lens's k₂ term, a rotation's perspective) it is near
+            // zero while the outer segments' cubics err: 0.065 px against the check's
+            // 2⁻¹⁰ px on a 32-vertex row of 32-px cells with k₂ = −0.019 (core test
+            // `sparse_mesh_any_motion`).
+            let fit = if ncl < 5 {
+                None
+            } else {
+                cubic_differences(&win, pitch)
+            };
             if let Some(d) = fit {
                 // Accepted: its N − 1 points (finer nodes included) on the cubic.
                 let seg = Segment {
@@ -903,8 +918,18 @@ fn centre_errors(
         // |e| ≤ 2²⁸: the second difference is below 2³⁰.
         (0..2).any(|k| (l[k] - 2 * m[k] + r[k]).abs() > CENTRE_TOLERANCE)
     };
+    // As at the coarse levels, a segment neither of whose ends has a check (a row's last,
+    // when no coarser segment took it in, and every one of a row under 17 centres) is not
+    // linear: its centres are solved one by one. (Filled unchecked, the centre errors of short rows on wide
+    // lenses put the sparse mesh up to 0.13 px further off the exact mapping than the
+    // balanced one; core test `sparse_mesh_any_motion`.)
+    let defined = |a: usize| a >= CENTRE_STEP && a + CENTRE_STEP <= last;
     let linear = |row: &[[i32; 2]], a: usize, b: usize| -> bool {
-        !curved(row, a) && !curved(row, b) && small(node(row, a)) && small(node(row, b))
+        (defined(a) || defined(b))
+            && !curved(row, a)
+            && !curved(row, b)
+            && small(node(row, a))
+            && small(node(row, b))
     };
     // The coarse check at node a of pitch s: Δ² of the errors at a − s, a and
     // r = min(a + s, last) (the row's last segment, L = r − a, may be shorter), scaled
@@ -1159,11 +1184,18 @@ mod tests {
         };
         for n in [81, 80, 121, 17] {
             let (row, solved, refined) = row_of(n, smooth);
-            // A quadratic: every level-2 cubic is exact (17 points start at level 0).
-            assert!(
-                solved.is_empty() && refined.is_empty(),
-                "{n}: {solved:?} {refined:?}"
-            );
+            if n == 17 {
+                // Five level-0 nodes: one window for the whole row, so every segment is
+                // solved point by point, however smooth.
+                assert_eq!(solved, [1, 2, 3, 5, 6, 7, 9, 10, 11, 13, 14, 15], "{n}");
+                assert!(refined.is_empty(), "{n}: {refined:?}");
+            } else {
+                // A quadratic: every level-2 cubic is exact.
+                assert!(
+                    solved.is_empty() && refined.is_empty(),
+                    "{n}: {solved:?} {refined:?}"
+                );
+            }
             for (i, v) in row.iter().enumerate() {
                 let want = smooth(i as i64 * (16 << PX_FRAC));
                 assert!(
