@@ -12,24 +12,23 @@
 //! between the bilinear mesh and the exact mapping, at the vertices and at the cell
 //! centres, is at most the balanced mesh's plus 1/16 px.
 //!
-//! Pinhole cameras meet it (`the_sparse_mesh_stays_with_the_balanced_one`; 6,000 cases
-//! run). It led to two fixes in `warp::sparse` — a level of a single window was accepted
-//! on one fourth difference, and a row of fewer than 17 centres filled its centre errors
-//! unchecked — after which, with `PROPTEST_RNG_SEED=42 PROPTEST_CASES=3000` and lenses
-//! included, the sparse mesh is more than 0.001 px less accurate than the balanced one in
-//! 106 cases (246 before), more than 1/64 px in 7 (38) and by 0.046 px at most (0.13;
-//! pinhole alone 0.020 px, 0.071 before).
+//! It led to three fixes in `warp::sparse`: a level of a single window was accepted on
+//! one fourth difference; a row's centre-error segment with no check at either end was
+//! filled unchecked; and, with a lens, a window whose fourth difference is near zero
+//! because f⁽⁴⁾ changes sign there passed the cubics beside it — along the row through
+//! the principal point the lens makes x a quintic about cx
+//! (`a_lens_row_through_the_principal_point`: 1069 × 650, f = 842 px, k₁ = 0.026,
+//! k₂ = −0.043, 16-px cells, the sparse mesh 0.25 px off the exact mapping where the
+//! balanced one is 0.005 px; its level-2 window at cx read Δ⁴ = 101 Px raw, the one
+//! before it 722,990). With a lens the windows next to a segment's own must pass too.
 //!
-//! With a lens it does not always (`…_with_a_lens` and
-//! `a_lens_row_through_the_principal_point`, both ignored: the second fails, the first
-//! when its random cases find such a case, about one in 8,000). The failing case: a
-//! 1069 × 650 camera, f = 842 px, k₁ = 0.026, k₂ = −0.043, 16-px cells, a slow turn; the
-//! sparse mesh is 0.25 px off the exact mapping where the balanced one is 0.005 px, all of
-//! it on vertex row 21, the one through the principal point. There the level-1 fourth
-//! differences of x run 90,619 … 23,212, 365, −22,701 … −45,950 (Px raw) along the row,
-//! crossing zero at cx: the lens makes x a quintic there, whose fourth derivative changes
-//! sign, and the window whose fourth difference is 365 passes segments whose cubics err.
-//! The check needs a bound that a sign change of f⁽⁴⁾ cannot cancel.
+//! Measured with `PROPTEST_RNG_SEED=42 PROPTEST_CASES=3000` (sparse minus balanced, the
+//! largest distance from the exact mapping): with a lens, the code before the fixes
+//! failed the 1/16 px bound by 0.38 px (within its first 560 cases) and the code with the
+//! first two by 0.072 px (within 1,606); now all 3,000 pass, 33 more than 0.001 px worse than balanced,
+//! none more than 1/64 px, 0.0065 px at most. Pinhole: 0.18 px before the fixes (a
+//! failure), now 113 cases above 0.001 px, 9 above 1/64 px, 0.039 px at most (the same
+//! with the neighbouring windows, which are therefore asked only with a lens).
 
 use gyrowarp_core::camera::{Camera, CameraConfig, ReadoutDirection};
 use gyrowarp_core::math::Quat;
@@ -321,15 +320,14 @@ proptest! {
     }
 
     #[test]
-    #[ignore = "fails: the sparse check misses the cubics' error beside a sign change of the fourth derivative (module docs)"]
     fn the_sparse_mesh_stays_with_the_balanced_one_with_a_lens(c in case(true)) {
         check(c)?;
     }
 }
 
-/// The case of the module docs: the row through the principal point of a lens camera.
+/// The case of the module docs: the row through the principal point of a lens camera
+/// (0.25 px off before the neighbouring windows were asked).
 #[test]
-#[ignore = "fails: 0.25 px against the balanced mesh's 0.005 px (module docs)"]
 fn a_lens_row_through_the_principal_point() {
     let cam = CameraConfig {
         width: 1069,

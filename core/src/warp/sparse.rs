@@ -45,8 +45,10 @@
 //! out of the lens range, not converged) or far from the others, is refined, and so is
 //! every segment of a level whose row has only five nodes (one window, one estimate for
 //! all). The estimate assumes f⁽⁴⁾ does not change sign over the window; where it does
-//! (a lens's row through the principal point) it can pass a cubic that errs, a known
-//! gap (docs/warp-accuracy.md, core test `sparse_mesh_any_motion`). The table records the solves as
+//! — a lens's row through the principal point makes x a quintic about cx — a window's
+//! fourth difference is near zero while the cubics beside it err, so with a lens the
+//! windows next to a segment's own must pass too (docs/warp-accuracy.md, core test
+//! `sparse_mesh_any_motion`). The table records the solves as
 //! `MeshStats::iterations` (band evaluations or lookups; an interpolated point counts
 //! none).
 //!
@@ -395,7 +397,24 @@ fn sparse_row(n: usize, y: i32, cell: i32, out: &mut VertexRow<'_>, solver: &mut
             // zero while the outer segments' cubics err: 0.065 px against the check's
             // 2⁻¹⁰ px on a 32-vertex row of 32-px cells with k₂ = −0.019 (core test
             // `sparse_mesh_any_motion`).
-            let fit = if ncl < 5 {
+            // With a lens the windows next to the segment's own must pass too: one
+            // fourth difference is taken at its window's middle, where f⁽⁴⁾ can change
+            // sign — the row through the principal point makes x a quintic about cx — and
+            // a neighbour's shows the fifth difference that the cubics beside it feel
+            // (0.25 px off the exact mapping without this, where the balanced mesh was
+            // 0.005 px; core test `sparse_mesh_any_motion`). Pinhole rows keep the one
+            // window: the same test finds no pinhole case that needs it, and it would
+            // cost 18 % of the bench frame's sparse mesh.
+            let lens = nodes.out.camera.has_distortion();
+            let neighbours_pass = !lens
+                || [s5.checked_sub(1), Some(s5 + 1).filter(|&n| n + 4 <= ncl)]
+                    .into_iter()
+                    .flatten()
+                    .all(|n| {
+                        let w: [Node; 5] = core::array::from_fn(|a| nodes.node((n + a) << level));
+                        cubic_differences(&w, pitch).is_some()
+                    });
+            let fit = if ncl < 5 || !neighbours_pass {
                 None
             } else {
                 cubic_differences(&win, pitch)
