@@ -514,14 +514,21 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
     /// Returns the frame finished by this call, if any.
     pub fn service(&mut self, now_us: u32) -> Option<FrameOutput<'_, T, S>> {
         let p = self.pending?;
-        let (_, end) = self.camera.lookup_span(p.t);
-        let covered = self
+        let (start, end) = self.camera.lookup_span(p.t);
+        let map = self.timeline.time_map();
+        if let Some((oldest, _)) = self
             .timeline
             .span()
-            .is_some_and(|(_, newest)| newest >= self.timeline.time_map().imu_time(end));
-        if covered {
+            .filter(|&(_, newest)| newest >= map.imu_time(end))
+        {
             self.pending = None;
-            self.build(p);
+            // The timeline reached the end of the frame's lookups; their start must still
+            // be held too. It is not when the IMU began (or came back after a gap) after
+            // the frame's first lookups: rows inside the frame may then be covered, so the
+            // strips would build, but not the mesh margin's rows, and the exact mesh of a
+            // fresh frame would fail half streamed. Such a frame gets the fallback, before
+            // the virtual camera steps.
+            self.build(p, oldest <= map.imu_time(start));
             return self.take_output();
         }
         let now = self.clock_peek(now_us);
@@ -581,15 +588,17 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
         }
     }
 
-    fn build(&mut self, p: Pending) {
-        // `service` built the frame once the timeline reached the end of its lookup span;
-        // its start must still be held too. It is not when the IMU began (or came back
-        // after a gap) after the frame's first lookups: then rows inside the frame may be
-        // covered, so the strips would build, but not the mesh margin's rows, and the
-        // exact mesh of a fresh frame would fail half streamed. Such a frame gets the
-        // fallback, before the virtual camera steps.
-        let built = self
-            .lookups_held(p)
+    /// Builds frame `p`'s table, or answers it with the fallback; `start_held`: the
+    /// timeline holds the first instant its warp looks up ([`Camera::lookup_span`]).
+    fn build(&mut self, p: Pending, start_held: bool) {
+        let held = if start_held {
+            Ok(())
+        } else {
+            Err(BuildError::Warp(WarpError::Orientation(
+                TimelineError::TooOld,
+            )))
+        };
+        let built = held
             .and_then(|()| self.virtual_orientation_for(p))
             .and_then(|qv| {
                 StripTable::build(&FrameWarp::new(&self.camera, p.t, qv, &self.timeline))
@@ -611,21 +620,6 @@ impl<const T: usize, const S: usize, F: OrientationFilter> Stabilizer<T, S, F> {
                 warn!("frame {}: virtual camera held: {}", p.frame, e);
                 self.fallback(p);
             }
-        }
-    }
-
-    /// Whether the timeline holds the oldest instant frame `p`'s warp looks up
-    /// ([`Camera::lookup_span`]).
-    fn lookups_held(&self, p: Pending) -> Result<(), BuildError> {
-        let (start, _) = self.camera.lookup_span(p.t);
-        match self.timeline.span() {
-            Some((oldest, _)) if oldest <= self.timeline.time_map().imu_time(start) => Ok(()),
-            Some(_) => Err(BuildError::Warp(WarpError::Orientation(
-                TimelineError::TooOld,
-            ))),
-            None => Err(BuildError::Warp(WarpError::Orientation(
-                TimelineError::Empty,
-            ))),
         }
     }
 
